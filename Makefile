@@ -1,0 +1,30 @@
+# `make test` and `make demo` create or refresh the virtual environment themselves.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+PIP := $(VENV)/bin/pip
+OUT ?= demo-out
+
+.PHONY: venv test demo bench clean
+
+$(VENV)/.installed: pyproject.toml
+	python3 -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+	# torch first: a bare `torch` requirement would pull the multi-GB CUDA build.
+	$(PIP) install --quiet "torch==2.13.0"
+	$(PIP) install --quiet -e ".[test]"
+	touch $@
+
+venv: $(VENV)/.installed
+
+test: venv
+	$(PY) -m pytest -q
+
+demo: venv
+	$(VENV)/bin/pix2grasp demo $(OUT)
+
+bench: venv
+	$(PIP) install --quiet -e ".[bench]"
+	for f in benchmarks/bench_*.py; do $(PY) $$f; done
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -1,0 +1,190 @@
+"""Parquet tables of grasp rectangles: one row per rectangle.
+
+Columns (``schema_version`` 1, stored in the file metadata):
+
+==============  =======  ======================================================
+image_id        string   ``pcd0100`` for ``pcd0100r.png``
+image           string   image path relative to the dataset root
+label           string   ``positive`` or ``negative``
+rect_index      int32    position in its label file (0 = top-ranked prediction)
+x, y            float64  centre, px
+theta           float64  rad, y-down, [-pi/2, pi/2)
+h, w            float64  plate size and opening width, px
+p0x .. p3y      float64  the corners in Cornell order, px (kept so that files
+                         round-trip exactly, whatever the corners' shape)
+source          string   where the rectangle came from (cornell, jacquard,
+                         synthetic, pix2pix, geometric, ...)
+object_id       string   object identity (nullable)
+==============  =======  ======================================================
+
+Other columns (category, route, score, status, feasibility, ...) pass
+through. The dataset root is kept in the metadata so images can be found.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .cornell import GraspSample
+from .files import atomic_path
+from .geometry import corners_to_params
+from .problems import InputError
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "CORNER_COLUMNS",
+    "samples_to_table",
+    "table_to_samples",
+    "table_corners",
+    "write_table",
+    "read_table",
+]
+
+SCHEMA_VERSION = 1
+CORNER_COLUMNS = [f"p{i}{a}" for i in range(4) for a in "xy"]
+REQUIRED = ["image_id", "image", "label", "rect_index", "x", "y", "theta", "h", "w", *CORNER_COLUMNS, "source"]
+
+
+def _rect_columns(corners: np.ndarray) -> dict[str, np.ndarray]:
+    corners = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
+    params = corners_to_params(corners) if len(corners) else np.zeros((0, 5))
+    cols = {k: params[:, i] for i, k in enumerate(["x", "y", "theta", "h", "w"])}
+    flat = corners.reshape(-1, 8)
+    cols.update({k: flat[:, i] for i, k in enumerate(CORNER_COLUMNS)})
+    return cols
+
+
+def samples_to_table(samples, source: str) -> pa.Table:
+    """Rows of rectangles from :class:`GraspSample` objects.
+
+    Parameters
+    ----------
+    samples : iterable of GraspSample
+    source : str
+        Value of the ``source`` column.
+
+    Returns
+    -------
+    table : pyarrow.Table
+        One row per rectangle (positives then negatives of each image);
+        per-image ``extra`` fields become columns.
+    """
+    image_id, image, label, index, object_id = [], [], [], [], []
+    corners = []
+    extra: dict[str, list] = {}
+    n_rows = 0
+    root = None
+    for s in samples:
+        root = root or s.root
+        for lab, c in (("positive", s.positives), ("negative", s.negatives)):
+            n = len(c)
+            if n == 0:
+                continue
+            image_id += [s.image_id] * n
+            image += [s.image] * n
+            label += [lab] * n
+            index += list(range(n))
+            object_id += [s.object_id] * n
+            corners.append(np.asarray(c, dtype=np.float64).reshape(-1, 4, 2))
+            for k, v in s.extra.items():
+                extra.setdefault(k, [None] * n_rows)
+            for k in extra:
+                extra[k] += [s.extra.get(k)] * n
+            n_rows += n
+    all_corners = np.concatenate(corners) if corners else np.zeros((0, 4, 2))
+    cols = {
+        "image_id": pa.array(image_id, pa.string()),
+        "image": pa.array(image, pa.string()),
+        "label": pa.array(label, pa.string()),
+        "rect_index": pa.array(index, pa.int32()),
+        **{k: pa.array(v, pa.float64()) for k, v in _rect_columns(all_corners).items()},
+        "source": pa.array([source] * n_rows, pa.string()),
+        "object_id": pa.array(object_id, pa.string()),
+    }
+    for k, v in extra.items():
+        cols[k] = pa.array(v)
+    table = pa.table(cols)
+    return table.replace_schema_metadata({"root": str(Path(root).resolve()) if root else ""})
+
+
+def table_corners(table: pa.Table) -> np.ndarray:
+    """Corners (N, 4, 2) of every row, from the eight corner columns."""
+    return np.column_stack([table.column(k).to_numpy(zero_copy_only=False) for k in CORNER_COLUMNS]).reshape(
+        -1, 4, 2
+    )
+
+
+def table_to_samples(table: pa.Table, root=None) -> list[GraspSample]:
+    """Group rows back into one :class:`GraspSample` per image, in first-seen order.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+    root : str or Path, optional
+        Dataset root; default the one stored in the metadata.
+    """
+    meta = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
+    root = Path(root or meta.get("root") or ".")
+    corners = table_corners(table)
+    ids = np.array(table.column("image_id").to_pylist(), dtype=object)
+    images = table.column("image").to_pylist()
+    positive = np.array(table.column("label").to_pylist()) == "positive"
+    object_ids = table.column("object_id").to_pylist() if "object_id" in table.column_names else [None] * len(ids)
+    if len(ids) == 0:
+        return []
+    _, first, inverse = np.unique(ids, return_index=True, return_inverse=True)
+    order = np.lexsort((table.column("rect_index").to_numpy(), inverse))
+    groups = np.split(order, np.cumsum(np.bincount(inverse))[:-1])
+    out = []
+    for g in np.argsort(first):
+        idx, i0 = groups[g], first[g]
+        out.append(
+            GraspSample(
+                image_id=ids[i0],
+                image=images[i0],
+                root=root,
+                positives=corners[idx[positive[idx]]],
+                negatives=corners[idx[~positive[idx]]],
+                object_id=object_ids[i0],
+            )
+        )
+    return out
+
+
+def write_table(path, table: pa.Table, kind: str = "rectangles") -> Path:
+    """Write a table to Parquet atomically with ``schema_version`` and ``kind`` in its metadata."""
+    path = Path(path)
+    meta = dict(table.schema.metadata or {})
+    meta[b"schema_version"] = str(SCHEMA_VERSION).encode()
+    meta[b"pix2grasp"] = json.dumps({"kind": kind}).encode()
+    with atomic_path(path) as tmp:
+        pq.write_table(table.replace_schema_metadata(meta), tmp)
+    return path
+
+
+def read_table(path, require=REQUIRED) -> pa.Table:
+    """Read a pix2grasp Parquet table, checking its schema version and columns.
+
+    Raises
+    ------
+    InputError
+        Unreadable file, a newer schema version, or missing columns.
+    """
+    path = Path(path)
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowInvalid) as err:
+        raise InputError(path, f"not a readable Parquet file ({err.__class__.__name__})") from None
+    meta = table.schema.metadata or {}
+    version = int(meta.get(b"schema_version", b"0"))
+    if version > SCHEMA_VERSION:
+        raise InputError(path, f"schema_version {version} is newer than this pix2grasp ({SCHEMA_VERSION})")
+    missing = [c for c in require if c not in table.column_names]
+    if missing:
+        raise InputError(path, f"missing columns {', '.join(missing)}")
+    return table
