@@ -1,0 +1,237 @@
+"""Resolved-rate control along straight Cartesian paths, batched over N trajectories.
+
+Each trajectory runs from its start configuration's tool pose through
+optional via poses (the pre-grasp) to a goal pose. Every segment is a
+straight line in position and a slerp in orientation, timed by a quintic
+``s(t)`` (zero velocity and acceleration at both ends) at a nominal linear
+and angular speed. At each control step ``dt`` the joint rates are
+
+    theta_dot = J* (x_dot_desired + K e)
+
+with ``J*`` the damped pseudo-inverse shared with inverse kinematics
+(:func:`.ik.dls_solve`, the paper's eqs. 28-32) and ``e`` the pose error
+(closed-loop correction). Rates are scaled down together when one would
+pass its joint velocity limit, and joints are clamped at their position
+limits (flagged). The record is ``(t, theta, theta_dot)`` as in the paper's
+Tables 5 and 6.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .ik import check_poses, dls_solve, pose_error, rotation_log
+from .kinematics import BAXTER_LEFT, DHArm, jacobian, joint_frames
+
+__all__ = ["Trajectory", "resolved_rate", "BAXTER_VELOCITY_LIMITS"]
+
+#: Joint velocity limits of the Baxter URDF, rad/s (S0 S1 E0 E1: 1.5; W0 W1 W2: 4.0).
+BAXTER_VELOCITY_LIMITS = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])
+
+
+@dataclass
+class Trajectory:
+    """Recorded resolved-rate trajectories.
+
+    Attributes
+    ----------
+    t : ndarray, shape (M,)
+        Time stamps, s.
+    q, qdot : ndarray, shape (N, M, 7)
+        Joint angles (rad) and rates (rad/s) at each stamp.
+    duration : ndarray, shape (N,)
+        Planned duration of each path, s.
+    tracking_error : ndarray, shape (N,)
+        Largest position error against the planned path over the run, m.
+    final_position_error, final_rotation_error : ndarray, shape (N,)
+        Against the goal at the end, m and rad.
+    joint_limit : ndarray of bool, shape (N,)
+        A joint was clamped at a position limit.
+    velocity_limited : ndarray of bool, shape (N,)
+        Rates had to be scaled down to respect the velocity limits.
+    singular : ndarray of bool, shape (N,)
+        The manipulability fell below the threshold somewhere on the path.
+    min_manipulability : ndarray, shape (N,)
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    duration: np.ndarray
+    tracking_error: np.ndarray
+    final_position_error: np.ndarray
+    final_rotation_error: np.ndarray
+    joint_limit: np.ndarray
+    velocity_limited: np.ndarray
+    singular: np.ndarray
+    min_manipulability: np.ndarray
+
+    def table(self, i: int = 0):
+        """The paper's Tables 5-6 for trajectory ``i``: rows ``t, theta_1..7, theta_dot_1..7``, shape (M, 15)."""
+        return np.column_stack([self.t, self.q[i], self.qdot[i]])
+
+
+def _quintic(tau):
+    tau = np.clip(tau, 0.0, 1.0)
+    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    ds = 30 * tau**2 * (1 - tau) ** 2
+    return s, ds
+
+
+def _axis_angle_to_matrix(v):
+    angle = np.linalg.norm(v, axis=-1)
+    axis = v / np.where(angle > 1e-12, angle, 1.0)[..., None]
+    x, y, z = axis[..., 0], axis[..., 1], axis[..., 2]
+    K = np.zeros(v.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 0] = -z, y, z
+    K[..., 1, 2], K[..., 2, 0], K[..., 2, 1] = -x, -y, x
+    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+def resolved_rate(
+    q0,
+    T_goal,
+    via=None,
+    dt: float = 0.01,
+    speed: float = 0.25,
+    angular_speed: float = 1.0,
+    gain: float = 10.0,
+    velocity_limits=BAXTER_VELOCITY_LIMITS,
+    manipulability_threshold: float = 2e-3,
+    settle: float = 0.2,
+    arm: DHArm = BAXTER_LEFT,
+) -> Trajectory:
+    """Drive N arms from ``q0`` through ``via`` to ``T_goal`` by resolved-rate control.
+
+    Parameters
+    ----------
+    q0 : array_like, shape (N, 7) or (7,)
+        Start configurations, rad (broadcast over the targets).
+    T_goal : array_like, shape (N, 4, 4) or (4, 4)
+        Goal tool poses in DH frame 0, m.
+    via : array_like, shape (N, K, 4, 4) or (N, 4, 4), optional
+        Intermediate poses passed in order (e.g. the pre-grasp).
+    dt : float
+        Control period, s (the paper: about 10 ms).
+    speed, angular_speed : float
+        Nominal tool speeds, m/s and rad/s; a segment's duration is set by
+        the slower of the two, and its peak speed is 1.875 times nominal.
+    gain : float
+        Closed-loop correction gain, 1/s.
+    velocity_limits : array_like, shape (7,)
+        rad/s.
+    manipulability_threshold : float
+        Below this ``sqrt(det(J J^T))`` a trajectory is flagged singular.
+    settle : float
+        Extra time at the goal for the loop to settle, s.
+    arm : DHArm
+
+    Returns
+    -------
+    Trajectory
+
+    References
+    ----------
+    The paper's eqs. 28-32 and Tables 5-6; Whitney (1969), resolved motion rate control.
+
+    Examples
+    --------
+    >>> from pix2grasp.robot_check.kinematics import NEUTRAL, forward_kinematics
+    >>> T = forward_kinematics(NEUTRAL)
+    >>> T[:, 0, 3] += 0.1
+    >>> tr = resolved_rate(NEUTRAL, T)
+    >>> bool(tr.final_position_error[0] < 1e-3)
+    True
+    """
+    T_goal = check_poses(T_goal)
+    n = len(T_goal)
+    q = np.broadcast_to(np.asarray(q0, dtype=np.float64), (n, arm.n)).copy()
+    if not np.isfinite(q).all():
+        raise ValueError("start configurations must be finite")
+    if dt <= 0 or speed <= 0 or angular_speed <= 0:
+        raise ValueError("dt, speed and angular_speed must be positive")
+    start = joint_frames(q, arm)[:, -1]
+    if via is None:
+        waypoints = [start, T_goal]
+    else:
+        v = np.asarray(via, dtype=np.float64)
+        v = v[:, None] if v.ndim == 3 else v
+        waypoints = [start] + [check_poses(v[:, k]) for k in range(v.shape[1])] + [T_goal]
+
+    # Segments: positions, rotation increments (in the segment's start frame) and durations.
+    seg_p0, seg_dp, seg_R0, seg_w, seg_T = [], [], [], [], []
+    for a, b in zip(waypoints[:-1], waypoints[1:]):
+        dp = b[:, :3, 3] - a[:, :3, 3]
+        w = rotation_log(a[:, :3, :3].transpose(0, 2, 1) @ b[:, :3, :3])
+        dur = np.maximum(np.linalg.norm(dp, axis=1) / speed, np.linalg.norm(w, axis=1) / angular_speed)
+        # A quintic peaks at 1.875x the mean speed; stretch the segment so the peak is the nominal one.
+        seg_p0.append(a[:, :3, 3]), seg_dp.append(dp), seg_R0.append(a[:, :3, :3]), seg_w.append(w)
+        seg_T.append(np.maximum(1.875 * dur, dt))
+    seg_T = np.stack(seg_T, axis=1)  # (N, S)
+    seg_p0, seg_dp = np.stack(seg_p0, axis=1), np.stack(seg_dp, axis=1)
+    seg_R0, seg_w = np.stack(seg_R0, axis=1), np.stack(seg_w, axis=1)
+    seg_end = np.cumsum(seg_T, axis=1)
+    duration = seg_end[:, -1]
+    steps = int(np.ceil((duration.max() + settle) / dt))
+    t = np.arange(steps + 1) * dt
+    lo, hi = arm.limits[:, 0], arm.limits[:, 1]
+    vmax = np.asarray(velocity_limits, dtype=np.float64)
+
+    q_rec = np.empty((n, steps + 1, arm.n))
+    qd_rec = np.zeros((n, steps + 1, arm.n))
+    q_rec[:, 0] = q
+    track = np.zeros(n)
+    min_w = np.full(n, np.inf)
+    hit_limit = np.zeros(n, dtype=bool)
+    vel_limited = np.zeros(n, dtype=bool)
+    rows = np.arange(n)
+    for k in range(steps + 1):
+        tk = t[k]
+        # Desired pose and twist at tk for every trajectory: find its segment.
+        seg = np.minimum((tk >= seg_end).sum(axis=1), seg_T.shape[1] - 1)
+        t0 = np.where(seg > 0, seg_end[rows, np.maximum(seg - 1, 0)], 0.0)
+        Ts = seg_T[rows, seg]
+        s, ds = _quintic((tk - t0) / Ts)
+        ds = np.where(tk - t0 < Ts, ds / Ts, 0.0)
+        p0, dp, R0, w = seg_p0[rows, seg], seg_dp[rows, seg], seg_R0[rows, seg], seg_w[rows, seg]
+        T_des = np.zeros((n, 4, 4))
+        T_des[:, :3, :3] = R0 @ _axis_angle_to_matrix(w * s[:, None])
+        T_des[:, :3, 3] = p0 + dp * s[:, None]
+        T_des[:, 3, 3] = 1.0
+        twist = np.concatenate([dp * ds[:, None], np.einsum("nij,nj->ni", R0, w) * ds[:, None]], axis=1)
+
+        frames = joint_frames(q, arm)
+        err = pose_error(T_des, frames[:, -1])
+        track = np.maximum(track, np.linalg.norm(err[:, :3], axis=1))
+        if k == steps:
+            break
+        J = jacobian(q, arm, frames)
+        qdot, wm = dls_solve(J, twist + gain * err, w_threshold=manipulability_threshold)
+        min_w = np.minimum(min_w, wm)
+        scale_v = np.max(np.abs(qdot) / vmax, axis=1)
+        over = scale_v > 1.0
+        vel_limited |= over
+        qdot[over] /= scale_v[over, None]
+        q_next = q + qdot * dt
+        clamped = np.clip(q_next, lo, hi)
+        hit_limit |= np.any(clamped != q_next, axis=1)
+        qd_rec[:, k] = (clamped - q) / dt
+        q = clamped
+        q_rec[:, k + 1] = q
+    final = pose_error(T_goal, joint_frames(q, arm)[:, -1])
+    return Trajectory(
+        t=t,
+        q=q_rec,
+        qdot=qd_rec,
+        duration=duration,
+        tracking_error=track,
+        final_position_error=np.linalg.norm(final[:, :3], axis=1),
+        final_rotation_error=np.linalg.norm(final[:, 3:], axis=1),
+        joint_limit=hit_limit,
+        velocity_limited=vel_limited,
+        singular=min_w < manipulability_threshold,
+        min_manipulability=min_w,
+    )
