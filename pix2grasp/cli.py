@@ -85,6 +85,47 @@ def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out):
 
 
 @main.command()
+@click.argument("out", type=click.Path())
+@click.option("--count", default=200, show_default=True, help="Number of images.")
+@click.option("--seed", default=0, show_default=True, help="Same seed, same files.")
+@click.option("--camera", type=click.Choice(["cornell", "anukul"]), default="cornell", show_default=True)
+@click.option("--categories", default="regular,irregular,hollow", show_default=True,
+              help="Comma-separated object categories, drawn uniformly.")
+@click.option("--workers", default=1, show_default=True, help="Parallel processes.")
+@click.option("--preview", is_flag=True, help="Write preview.png, a contact sheet of 16 labelled samples.")
+@click.option("--check", is_flag=True, help="Measure the validity of the positives and print it.")
+@click.option("--stroke", default=0.10, show_default=True, help="Gripper's largest opening, m.")
+@click.option("--jaw", default=0.02, show_default=True, help="Gripper plate (finger) width, m.")
+def scenes(out, count, seed, camera, categories, workers, preview, check, stroke, jaw):
+    """Render COUNT synthetic Cornell-style scenes with ground-truth grasps into OUT."""
+    from .generators.grasps import Gripper
+    from .generators.scenes import generate_scenes
+
+    try:
+        s = generate_scenes(out, count, seed, camera, categories, workers, preview,
+                            gripper=Gripper(max_opening=stroke, jaw_size=jaw))
+    except ValueError as err:
+        _fail(err)
+    mix = ", ".join(f"{k} {v}" for k, v in sorted(s["categories"].items()))
+    click.echo(f"{s['images']} images ({mix}); {s['positives']} positive, {s['negatives']} negative rectangles")
+    rate = f", {s['images_per_second']:.1f} images/s" if s["images_per_second"] else ""
+    click.echo(f"rendered {s['rendered']}, already there {s['skipped']}, re-draws {s['redraws']}{rate}")
+    click.echo(f"wrote Cornell tree, masks and depth -> {out}")
+    for k in ("labels", "objects", "camera", "preview"):
+        if k in s:
+            click.echo(f"wrote {k} -> {s[k]}")
+    if check:
+        from .generators.scene_checks import validate_scenes
+
+        v = validate_scenes(out)
+        click.echo(f"positives: {v['positives']}, segment crosses object {v['crosses_object']:.1%}, "
+                   f"plate midpoints on table {v['midpoints_on_table']:.1%}, both {v['valid']:.1%}")
+        if v["box_positives"]:
+            click.echo(f"box positives within 5 deg of a face normal: {v['box_aligned']:.1%} "
+                       f"(max {v['box_max_error_deg']:.2f} deg over {v['box_positives']})")
+
+
+@main.command()
 @click.argument("out", type=click.Path(), default="demo-out")
 def demo(out):
     """Run the whole pipeline on the built-in synthetic default (not built yet)."""

@@ -1,0 +1,105 @@
+"""Drawing grasp rectangles onto images, and contact sheets of drawn samples.
+
+Paired Pix2Pix targets use the DESIGN.md colours: opening edges (p0->p1,
+p2->p3) yellow, plate edges (p1->p2, p3->p0) green, drawn after cropping and
+resizing so that lines stay crisp. Colours and thickness are parameters and
+are stored with a trained model so extraction uses the same ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+__all__ = ["RectangleStyle", "DEFAULT_STYLE", "draw_rectangles", "contact_sheet"]
+
+
+@dataclass(frozen=True)
+class RectangleStyle:
+    """How rectangles are drawn.
+
+    Attributes
+    ----------
+    opening_color, plate_color : tuple of int
+        RGB of the opening edges and of the plate (jaw) edges.
+    thickness : int
+        Line width, px.
+    """
+
+    opening_color: tuple = (255, 255, 0)
+    plate_color: tuple = (0, 255, 0)
+    thickness: int = 2
+
+    def to_dict(self) -> dict:
+        return {"opening_color": list(self.opening_color), "plate_color": list(self.plate_color),
+                "thickness": int(self.thickness)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RectangleStyle":
+        return cls(tuple(d["opening_color"]), tuple(d["plate_color"]), int(d["thickness"]))
+
+
+DEFAULT_STYLE = RectangleStyle()
+
+
+def draw_rectangles(image: np.ndarray, corners, style: RectangleStyle = DEFAULT_STYLE,
+                    antialias: bool = False) -> np.ndarray:
+    """Draw rectangles on a copy of an RGB image.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3), uint8
+    corners : array_like, shape (N, 4, 2)
+        Cornell corner order, pixel-corner coordinates.
+    style : RectangleStyle
+    antialias : bool
+        Smooth lines (for pictures); off for training targets, whose colours
+        must stay exact.
+
+    Returns
+    -------
+    drawn : ndarray, shape (H, W, 3), uint8
+
+    Examples
+    --------
+    >>> img = np.zeros((64, 64, 3), np.uint8)
+    >>> out = draw_rectangles(img, [[[10, 10], [50, 10], [50, 30], [10, 30]]])
+    >>> out[10, 30].tolist(), out[20, 50].tolist()
+    [[255, 255, 0], [0, 255, 0]]
+    """
+    out = np.ascontiguousarray(image.copy())
+    c = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
+    shift = 4  # sub-pixel endpoints: cv2 takes fixed-point coordinates with this many fractional bits
+    # pixel-corner coordinates to OpenCV's pixel-centre ones
+    pts = np.round((c - 0.5) * (1 << shift)).astype(np.int32)
+    line_type = cv2.LINE_AA if antialias else cv2.LINE_8
+    for p in pts:
+        for a, b, color in ((1, 2, style.plate_color), (3, 0, style.plate_color),
+                            (0, 1, style.opening_color), (2, 3, style.opening_color)):
+            cv2.line(out, tuple(int(v) for v in p[a]), tuple(int(v) for v in p[b]), tuple(int(v) for v in color),
+                     style.thickness, line_type, shift)
+    return out
+
+
+def contact_sheet(images, columns: int = 4, captions=None, tile: int = 256) -> np.ndarray:
+    """Tile images (each resized to ``tile`` px wide) into one RGB sheet, with optional captions."""
+    tiles = []
+    for k, img in enumerate(images):
+        h, w = img.shape[:2]
+        t = cv2.resize(img, (tile, int(round(h * tile / w))), interpolation=cv2.INTER_AREA)
+        if captions is not None:
+            cv2.putText(t, str(captions[k]), (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 2, cv2.LINE_AA)
+            cv2.putText(t, str(captions[k]), (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)
+        tiles.append(t)
+    if not tiles:
+        raise ValueError("no images for the contact sheet")
+    th = max(t.shape[0] for t in tiles)
+    tiles = [np.pad(t, ((0, th - t.shape[0]), (0, 0), (0, 0)), constant_values=255) for t in tiles]
+    rows = []
+    for i in range(0, len(tiles), columns):
+        row = tiles[i : i + columns]
+        row += [np.full_like(tiles[0], 255)] * (columns - len(row))
+        rows.append(np.concatenate(row, axis=1))
+    return np.concatenate(rows, axis=0)
