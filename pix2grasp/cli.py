@@ -126,6 +126,159 @@ def scenes(out, count, seed, camera, categories, workers, preview, check, stroke
 
 
 @main.command()
+@click.argument("dataset", type=click.Path())
+@click.argument("out", type=click.Path())
+@click.option("--size", default=256, show_default=True, help="Side of A and B, px (a power of two).")
+@click.option("--crop", type=click.Choice(["object", "center", "labels"]), default="object", show_default=True,
+              help="Crop policy; 'labels' leaks the answer and is for training only.")
+@click.option("--crop-size", default=300, show_default=True, help="Crop window in source pixels.")
+@click.option("--thickness", default=2, show_default=True, help="Rectangle line width, px.")
+@click.option("--targets", type=click.Choice(["all", "one"]), default="all", show_default=True,
+              help="One pair per positive rectangle, or one per image.")
+@click.option("--split", type=click.Choice(["image", "object"]), default="image", show_default=True)
+@click.option("--val-fraction", default=0.1, show_default=True)
+@click.option("--test-fraction", default=0.0, show_default=True)
+@click.option("--seed", default=0, show_default=True)
+def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fraction, test_fraction, seed):
+    """Write Pix2Pix pairs (aligned A|B layout) from DATASET into OUT."""
+    from .generators.drawing import RectangleStyle
+    from .generators.pairs import make_pairs
+
+    problems = Problems(echo=lambda line: click.echo(line, err=True))
+    try:
+        s = make_pairs(dataset, out, size, crop, crop_size, RectangleStyle(thickness=thickness), targets, split,
+                       val_fraction, test_fraction, seed, problems)
+    except (InputError, ValueError) as err:
+        _fail(err)
+    click.echo(f"{s['images']} images -> pairs: " + ", ".join(f"{k} {v}" for k, v in s["pairs"].items() if v))
+    click.echo(f"median rectangle in the crop: h {s['median_h']:.1f} px, w {s['median_w']:.1f} px")
+    click.echo(f"wrote aligned pairs -> {out}/train, {out}/val; manifest -> {s['manifest']}")
+    click.echo(s["skipped"])
+
+
+@main.command()
+@click.argument("pairs_dir", metavar="PAIRS", type=click.Path())
+@click.argument("run", type=click.Path())
+@click.option("--steps", default=100_000, show_default=True)
+@click.option("--save-every", default=1000, show_default=True)
+@click.option("--patch", type=click.Choice(["70", "16", "1"]), default="70", show_default=True)
+@click.option("--ngf", default=64, show_default=True)
+@click.option("--ndf", default=64, show_default=True)
+@click.option("--batch-size", default=1, show_default=True)
+@click.option("--lr", default=2e-4, show_default=True)
+@click.option("--gan-mode", type=click.Choice(["vanilla", "lsgan"]), default="vanilla", show_default=True)
+@click.option("--head", type=click.Choice(["image", "layer"]), default="layer", show_default=True,
+              help="'image': the paper's U-Net output; 'layer': paint only the rectangle layer over A.")
+@click.option("--mask-channel/--no-mask-channel", default=True, show_default=True,
+              help="Feed the object mask as a fourth input channel.")
+@click.option("--edge-weight", default=10.0, show_default=True, help="Extra L1 weight on the rectangle's pixels.")
+@click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1.")
+@click.option("--device", default="auto", show_default=True)
+@click.option("--amp", is_flag=True, help="Mixed precision on CUDA.")
+@click.option("--resume", is_flag=True, help="Continue RUN/latest.pt exactly.")
+@click.option("--seed", default=0, show_default=True)
+def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, gan_mode, head, mask_channel,
+          edge_weight, paper, device, amp, resume, seed):
+    """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt)."""
+    from .annotator.scoring import grasp_scores
+    from .generators.training import TrainConfig
+    from .generators.training import train as train_
+
+    if paper:
+        head, mask_channel, edge_weight = "image", False, 0.0
+    cfg = TrainConfig(steps=steps, save_every=save_every, patch=int(patch), ngf=ngf, ndf=ndf, batch_size=batch_size,
+                      lr=lr, gan_mode=gan_mode, head=head, mask_channel=mask_channel, edge_weight=edge_weight,
+                      amp=amp, seed=seed)
+    try:
+        s = train_(pairs_dir, run, cfg, device=device, resume=resume, score_fn=grasp_scores)
+    except (InputError, ValueError) as err:
+        _fail(err)
+    click.echo(f"trained to step {s['step']} in {s['seconds']:.0f} s ({s['seconds_per_step'] * 1000:.0f} ms/step)")
+    if s["best"]:
+        click.echo(f"best checkpoint: step {s['best']['step']} -> {run}/best.pt")
+    click.echo(f"wrote checkpoints, metrics.parquet -> {run}")
+
+
+@main.command()
+@click.argument("checkpoint", type=click.Path())
+@click.argument("images", type=click.Path())
+@click.argument("out", type=click.Path())
+@click.option("--batch-size", default=8, show_default=True)
+@click.option("--device", default="auto", show_default=True)
+@click.option("--stochastic", is_flag=True, help="Keep dropout on (the paper's noise).")
+@click.option("--samples", default=1, show_default=True, help="Samples per image with --stochastic.")
+@click.option("--seed", default=0, show_default=True)
+def generate(checkpoint, images, out, batch_size, device, stochastic, samples, seed):
+    """Draw rectangles on every image of IMAGES with a trained CHECKPOINT."""
+    from .generators.inference import generate_folder
+
+    problems = Problems(echo=lambda line: click.echo(line, err=True))
+    try:
+        s = generate_folder(checkpoint, images, out, batch_size, device, stochastic, samples, seed, problems)
+    except (InputError, ValueError) as err:
+        _fail(err)
+    click.echo(f"generated {s['outputs']} images for {s['images']} inputs -> {out}; manifest -> {s['manifest']}")
+    click.echo(s["skipped"])
+
+
+@main.command()
+@click.argument("generated", type=click.Path())
+@click.argument("out", type=click.Path())
+@click.option("--inputs", type=click.Path(), default=None, help="The same images without rectangles.")
+@click.option("--thickness", default=2.0, show_default=True, help="Line width the rectangles were drawn with.")
+def extract(generated, out, inputs, thickness):
+    """Read the rectangles drawn in GENERATED images into Cornell labels in OUT."""
+    from .annotator.annotate import extract_folder
+
+    problems = Problems(echo=lambda line: click.echo(line, err=True))
+    try:
+        s = extract_folder(generated, out, inputs, thickness, problems=problems)
+    except (InputError, ValueError) as err:
+        _fail(err)
+    click.echo(f"{s['images']} images: {s['labels']} labels; " + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()))
+    click.echo(f"wrote labels -> {out}; poses -> {s['table']}")
+    click.echo(s["skipped"])
+
+
+def _shard(value: str) -> tuple[int, int]:
+    try:
+        i, n = (int(v) for v in value.split("/"))
+    except ValueError:
+        raise click.BadParameter(f"expected I/N, e.g. 0/4, got {value!r}") from None
+    return i, n
+
+
+@main.command()
+@click.argument("checkpoint", type=click.Path())
+@click.argument("images", type=click.Path())
+@click.argument("out", type=click.Path())
+@click.option("--samples", default=1, show_default=True, help="K stochastic generations, clustered and ranked.")
+@click.option("--route", "route_mode", type=click.Choice(["auto", "translate", "keep"]), default="auto",
+              show_default=True)
+@click.option("--refine", "refine_mode", type=click.Choice(["fixed", "measured"]), default="fixed", show_default=True)
+@click.option("--fallback", type=click.Choice(["none", "geometric"]), default="none", show_default=True)
+@click.option("--overlays", is_flag=True, help="Overlay PNGs and an HTML contact sheet.")
+@click.option("--shard", default="0/1", show_default=True, help="I/N: this machine's share of the images.")
+@click.option("--device", default="auto", show_default=True)
+@click.option("--batch-size", default=8, show_default=True)
+def annotate(checkpoint, images, out, samples, route_mode, refine_mode, fallback, overlays, shard, device, batch_size):
+    """Label every image of IMAGES with a trained CHECKPOINT: Cornell files, annotations.parquet."""
+    from .annotator.annotate import annotate as annotate_
+
+    problems = Problems(echo=lambda line: click.echo(line, err=True))
+    try:
+        s = annotate_(checkpoint, images, out, samples, route_mode, refine_mode, overlays, _shard(shard),
+                      None if fallback == "none" else fallback, device, batch_size, problems=problems)
+    except (InputError, ValueError) as err:
+        _fail(err)
+    click.echo(f"{s['images']} images: {s['labelled']} labelled, {s['rejected']} without a label; "
+               f"{s['labels']} labels ({', '.join(f'{k} {v}' for k, v in s['routes'].items())})")
+    click.echo("candidates: " + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()))
+    click.echo(f"wrote Cornell labels -> {out}; table -> {s['table']}" + (f"; review -> {out}/index.html" if overlays else ""))
+    click.echo(s["skipped"])
+
+
+@main.command()
 @click.argument("out", type=click.Path(), default="demo-out")
 def demo(out):
     """Run the whole pipeline on the built-in synthetic default (not built yet)."""

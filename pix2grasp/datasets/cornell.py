@@ -212,6 +212,17 @@ def _read_object_ids(root: Path) -> dict[str, str]:
     return ids
 
 
+def _read_categories(root: Path) -> dict[str, str]:
+    """Object categories from ``objects.parquet`` (written by ``pix2grasp scenes``), when present."""
+    path = root / "objects.parquet"
+    if not path.is_file():
+        return {}
+    import pyarrow.parquet as pq
+
+    t = pq.read_table(path, columns=["image_id", "category"])
+    return dict(zip(t.column("image_id").to_pylist(), t.column("category").to_pylist()))
+
+
 def write_object_ids(root, object_ids: dict[str, str]) -> Path | None:
     """Write ``<root>/z.txt``: one ``image object_id`` line per image (numbers for ``pcd`` ids).
 
@@ -265,6 +276,7 @@ class CornellDataset:
         if not self.root.is_dir():
             raise InputError(self.root, "no such folder")
         self._object_ids = _read_object_ids(self.root)
+        self._categories = _read_categories(self.root)
         self.images: list[Path] = []
         for label in sorted(self.root.rglob("*cpos.txt")):
             image = _image_for_label(label)
@@ -311,6 +323,7 @@ class CornellDataset:
             negatives=neg,
             depth=depth.relative_to(self.root).as_posix() if depth.is_file() else None,
             object_id=self._object_ids.get(image_id),
+            extra={"category": self._categories[image_id]} if image_id in self._categories else {},
         )
 
 

@@ -1,0 +1,323 @@
+"""From images to labels: ``extract`` (rectangles already drawn) and ``annotate`` (the whole pipeline).
+
+``annotate`` runs, per image: the checkpoint's crop, the generator (K
+stochastic samples with ``samples > 1``), pose extraction, the mapping back
+to the image's pixels, the object mask and centroid, routing
+(regular/irregular), translation of regular objects to the centroid, and
+refinement of h and w. Candidates from several samples are clustered by
+position and angle and ranked by how many samples agree, so one image can
+carry several labels, as Cornell's do. A candidate whose extraction failed
+is never a label; it stays in the Parquet with its status. With
+``fallback='geometric'`` an image without a usable candidate gets the
+geometric baseline instead (``source = geometric``).
+
+Outputs: ``OUT/<name>cpos.txt`` (DESIGN.md naming), ``annotations.parquet``
+(one row per candidate, labels first), optional overlays and an HTML
+contact sheet. Finished images are recorded in ``OUT/.done/`` so a rerun
+resumes; ``shard = (i, n)`` takes every n-th image from the i-th, for many
+machines.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+from ..datasets.cornell import image_id_for_image, label_path_for_image, write_cornell_rectangles
+from ..datasets.files import write_text_atomic
+from ..datasets.geometry import angle_difference, corners_to_params, params_to_corners
+from ..datasets.images import read_rgb, write_rgb
+from ..datasets.objects import object_mask, object_shape
+from ..datasets.problems import InputError, Problems
+from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, write_table
+from .extraction import extract_pose
+from .routing import ROUTES, geometric_grasp, refine, route, translate_to_centroid
+
+__all__ = ["extract_folder", "annotate", "cluster_candidates", "label_image"]
+
+
+def _rows(image_rel, image_id, params, status, score, source, route_name, rect_index, extra=None):
+    corners = params_to_corners(params)[0] if np.isfinite(params).all() else np.full((4, 2), np.nan)
+    row = {"image_id": image_id, "image": image_rel, "label": "positive", "rect_index": int(rect_index),
+           **dict(zip(["x", "y", "theta", "h", "w"], (float(v) for v in params))),
+           **dict(zip(CORNER_COLUMNS, (float(v) for v in corners.reshape(-1)))),
+           "source": source, "route": route_name, "score": float(score), "status": status}
+    row.update(extra or {})
+    return row
+
+
+def extract_folder(generated, out, inputs=None, thickness: float = 2.0, plate_color=(0, 255, 0),
+                   opening_color=(255, 255, 0), problems: Problems | None = None, progress: bool = True) -> dict:
+    """Poses from images that already carry drawn rectangles (no model).
+
+    Parameters
+    ----------
+    generated : str or Path
+        Folder of images with one rectangle drawn each.
+    out : str or Path
+        Gets ``<name>cpos.txt`` per image and ``poses.parquet``.
+    inputs : str or Path, optional
+        The same images without rectangles (matched by file name): their own
+        green and yellow pixels are ignored.
+
+    Returns
+    -------
+    summary : dict
+        ``images``, ``labels``, ``statuses`` (count per status), ``skipped``, ``table``.
+    """
+    from tqdm import tqdm
+
+    from ..generators.inference import list_images
+
+    problems = problems if problems is not None else Problems()
+    out = Path(out)
+    files = list_images(generated)
+    rows, statuses = [], {}
+    for f in tqdm(files, desc="extract", unit="img", disable=not progress):
+        try:
+            img = read_rgb(f)
+            original = read_rgb(Path(inputs) / f.name) if inputs is not None else None
+        except InputError as err:
+            problems.add_error(err, kind="unreadable images")
+            continue
+        if original is not None and original.shape != img.shape:
+            problems.add(f, f"input image size {original.shape[:2]} differs from {img.shape[:2]}", kind="size mismatch")
+            original = None
+        e = extract_pose(img, original, plate_color, opening_color, thickness)
+        statuses[e.status] = statuses.get(e.status, 0) + 1
+        image_id = image_id_for_image(f.name)
+        rel = f.relative_to(Path(generated)).as_posix()
+        rows.append(_rows(rel, image_id, e.params, e.status, e.score, "drawn", "keep", 0))
+        if e.ok:
+            write_cornell_rectangles(label_path_for_image(out / f.name), e.corners[None])
+    table = pa.Table.from_pylist(rows)
+    write_table(out / "poses.parquet", table, kind="poses")
+    return {"images": len(rows), "labels": statuses.get("ok", 0), "statuses": statuses,
+            "skipped": problems.summary(), "table": str(out / "poses.parquet")}
+
+
+def cluster_candidates(params: np.ndarray, scores: np.ndarray, distance: float, angle_deg: float = 20.0):
+    """Group candidate rectangles (N, 5) that agree in position and angle; best-supported first.
+
+    Returns
+    -------
+    clusters : list of (mean params (5,), support (int), mean score)
+    """
+    remaining = list(np.argsort(-scores))
+    clusters = []
+    while remaining:
+        i = remaining.pop(0)
+        near = [j for j in remaining
+                if np.hypot(*(params[j, :2] - params[i, :2])) < distance
+                and angle_difference(params[j, 2], params[i, 2]) < np.radians(angle_deg)]
+        members = [i] + near
+        remaining = [j for j in remaining if j not in near]
+        m = params[members]
+        # angle mean modulo pi on the doubled circle
+        a = np.arctan2(np.sin(2 * m[:, 2]).mean(), np.cos(2 * m[:, 2]).mean()) / 2
+        mean = np.array([m[:, 0].mean(), m[:, 1].mean(), a, m[:, 3].mean(), m[:, 4].mean()])
+        clusters.append((mean, len(members), float(scores[members].mean())))
+    clusters.sort(key=lambda c: (-c[1], -c[2]))
+    return clusters
+
+
+def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
+                median_w=None, fallback=None, max_labels=5):
+    """Turn one image's generated crops into labels.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3)
+        The original image.
+    candidates : list of ndarray, shape (S, S, 3)
+        Generated crops (one per sample).
+    style : RectangleStyle
+    crop : SquareCrop
+        The crop the candidates were generated in.
+    route_mode : {'auto', 'translate', 'keep'}
+    refine_mode : {'fixed', 'measured'}
+    median_h, median_w : float, optional
+        Training medians in crop pixels (fixed refinement).
+    fallback : {None, 'geometric'}
+    max_labels : int
+
+    Returns
+    -------
+    labels : list of dict
+        ``params`` (5,) in image pixels, ``status``, ``score``, ``source``, ``route``,
+        ``route_reason``, ``support``; labels with status ``ok`` first.
+    """
+    if route_mode not in ROUTES:
+        raise ValueError(f"route must be one of {', '.join(ROUTES)}, got {route_mode!r}")
+    a = crop.apply(image)
+    scale = 1.0 / crop.factor
+    h_img = median_h * scale if median_h else None
+    w_img = median_w * scale if median_w else None
+    good, rejected = [], []
+    for cand in candidates:
+        e = extract_pose(cand, a, style.plate_color, style.opening_color, style.thickness)
+        if e.ok:
+            p = corners_to_params(crop.to_source(e.corners[None]))[0]
+            good.append((p, e.score))
+        else:
+            rejected.append({"params": np.full(5, np.nan), "status": e.status, "score": 0.0, "source": "pix2pix",
+                             "route": "", "route_reason": "", "support": 1})
+    labels = []
+    if good:
+        params = np.array([g[0] for g in good])
+        scores = np.array([g[1] for g in good])
+        distance = 0.5 * float(np.median(params[:, 4]))
+        for mean, support, score in cluster_candidates(params, scores, distance)[:max_labels]:
+            mask = object_mask(image, point=mean[:2])
+            shape = object_shape(mask)
+            kind, why = route(shape)
+            do_translate = route_mode == "translate" or (route_mode == "auto" and kind == "regular")
+            p = translate_to_centroid(mean, shape.centroid) if do_translate and shape is not None else mean[None]
+            p = refine(p, refine_mode, h_img, w_img if refine_mode == "fixed" else None, mask)[0]
+            labels.append({"params": p, "status": "ok", "score": score, "source": "pix2pix",
+                           "route": "translate" if do_translate else "keep", "route_reason": why, "support": support})
+    if not labels and fallback == "geometric":
+        shape = object_shape(object_mask(image))
+        if shape is not None:
+            p = geometric_grasp(shape, h=h_img or 20.0, w=w_img)
+            labels.append({"params": p, "status": "ok", "score": 0.0, "source": "geometric", "route": "translate",
+                           "route_reason": "fallback", "support": 0})
+    return labels + rejected
+
+
+def annotate(checkpoint, images, out, samples: int = 1, route_mode: str = "auto", refine_mode: str = "fixed",
+             overlays: bool = False, shard: tuple[int, int] = (0, 1), fallback: str | None = None,
+             device: str = "auto", batch_size: int = 8, seed: int = 0, problems: Problems | None = None,
+             progress: bool = True) -> dict:
+    """Label a folder of new object images with a trained model.
+
+    Parameters
+    ----------
+    checkpoint : str or Path
+    images : str or Path
+        Folder of images of any size.
+    out : str or Path
+    samples : int
+        1: one deterministic generation; K > 1: K stochastic generations
+        (dropout on), clustered and ranked.
+    route_mode : {'auto', 'translate', 'keep'}
+    refine_mode : {'fixed', 'measured'}
+    overlays : bool
+        Write ``OUT/overlays/<name>_overlay.png`` and ``OUT/index.html``.
+    shard : (i, n)
+        Take images ``i, i + n, i + 2n, ...`` (for n machines).
+    fallback : {None, 'geometric'}
+    device : str
+
+    Returns
+    -------
+    summary : dict
+        ``images``, ``labelled``, ``rejected`` (images with no label), ``labels``,
+        ``statuses``, ``routes``, ``skipped``, ``resumed``, ``table``, ``seconds``.
+    """
+    import time
+
+    from tqdm import tqdm
+
+    from ..generators.inference import Pix2PixModel, list_images
+
+    problems = problems if problems is not None else Problems()
+    i_shard, n_shard = shard
+    if not (0 <= i_shard < n_shard):
+        raise ValueError(f"shard must be I/N with 0 <= I < N, got {i_shard}/{n_shard}")
+    out = Path(out)
+    files = list_images(images)[i_shard::n_shard]
+    model = Pix2PixModel(checkpoint, device)
+    cfg = model.config
+    done_dir = out / ".done"
+    todo = [f for f in files if not (done_dir / f"{image_id_for_image(f.name)}.json").is_file()]
+    t0 = time.perf_counter()
+    bar = tqdm(total=len(todo), desc="annotate", unit="img", disable=not progress)
+    for start in range(0, len(todo), batch_size):
+        batch, imgs, crops = [], [], []
+        for f in todo[start : start + batch_size]:
+            try:
+                img = read_rgb(f)
+            except InputError as err:
+                problems.add_error(err, kind="unreadable images")
+                continue
+            batch.append(f)
+            imgs.append(img)
+            crops.append(model.crop(img))
+        inputs = [c.apply(im) for c, im in zip(crops, imgs)]
+        gens = [model.generate(inputs, stochastic=samples > 1, seed=seed + k) for k in range(samples)] if inputs \
+            else []
+        for j, (f, img, crop) in enumerate(zip(batch, imgs, crops)):
+            labels = label_image(img, [g[j] for g in gens], model.style, crop, route_mode=route_mode,
+                                 refine_mode=refine_mode, median_h=cfg.median_h, median_w=cfg.median_w,
+                                 fallback=fallback)
+            _write_image_result(out, Path(images), f, img, labels, overlays, model.style)
+        bar.update(len(todo[start : start + batch_size]))
+    bar.close()
+    seconds = time.perf_counter() - t0
+    return _summarise(out, files, problems, resumed=len(files) - len(todo), seconds=seconds, overlays=overlays)
+
+
+def _write_image_result(out: Path, root: Path, f: Path, image, labels, overlays: bool, style) -> None:
+    image_id = image_id_for_image(f.name)
+    rel = f.relative_to(root).as_posix()
+    ok = [lab for lab in labels if lab["status"] == "ok"]
+    rows = [_rows(rel, image_id, lab["params"], lab["status"], lab["score"], lab["source"], lab["route"], k,
+                  {"route_reason": lab["route_reason"], "support": lab["support"]})
+            for k, lab in enumerate(labels)]
+    if ok:
+        write_cornell_rectangles(label_path_for_image(out / f.name), params_to_corners(np.array([x["params"] for x in ok])))
+    if overlays:
+        from ..generators.drawing import RectangleStyle, draw_rectangles
+
+        pic = image
+        if ok:
+            pic = draw_rectangles(image, params_to_corners(np.array([x["params"] for x in ok])),
+                                  RectangleStyle(style.opening_color, style.plate_color, 2), antialias=True)
+        write_rgb(out / "overlays" / f"{f.stem}_overlay.png", pic)
+    # Written last: the record marks the image as finished, so an interrupted run resumes here.
+    write_text_atomic(out / ".done" / f"{image_id}.json", json.dumps(rows, default=float))
+
+
+def _summarise(out: Path, files, problems, resumed: int, seconds: float, overlays: bool) -> dict:
+    rows = []
+    for f in files:
+        rec = out / ".done" / f"{image_id_for_image(f.name)}.json"
+        if rec.is_file():
+            rows += json.loads(rec.read_text())
+    statuses, routes = {}, {}
+    for r in rows:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+        if r["status"] == "ok":
+            routes[r["route"]] = routes.get(r["route"], 0) + 1
+    labelled = len({r["image_id"] for r in rows if r["status"] == "ok"})
+    images = len({r["image_id"] for r in rows})
+    if rows:
+        write_table(out / "annotations.parquet", pa.Table.from_pylist(rows), kind="annotations")
+    if overlays and rows:
+        _contact_html(out, rows)
+    return {"images": images, "labelled": labelled, "rejected": images - labelled,
+            "labels": statuses.get("ok", 0), "statuses": statuses, "routes": routes, "skipped": problems.summary(),
+            "resumed": resumed, "table": str(out / "annotations.parquet"), "seconds": seconds,
+            "schema_version": SCHEMA_VERSION}
+
+
+def _contact_html(out: Path, rows) -> None:
+    by_image: dict = {}
+    for r in rows:
+        by_image.setdefault(r["image_id"], []).append(r)
+    cells = []
+    for image_id, rs in sorted(by_image.items()):
+        stem = Path(rs[0]["image"]).stem
+        ok = [r for r in rs if r["status"] == "ok"]
+        note = ", ".join(f"{r['source']}/{r['route']}" for r in ok) if ok else \
+            "no label: " + ", ".join(sorted({r["status"] for r in rs}))
+        cells.append(f'<figure><img src="overlays/{stem}_overlay.png" width="240"><figcaption>{image_id}: {note}'
+                     f"</figcaption></figure>")
+    html = ("<!doctype html><meta charset='utf-8'><title>pix2grasp annotations</title>"
+            "<style>body{font-family:sans-serif}figure{display:inline-block;margin:4px;font-size:12px;width:240px}"
+            "</style><h1>pix2grasp annotations</h1>" + "".join(cells))
+    write_text_atomic(out / "index.html", html)

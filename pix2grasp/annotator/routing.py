@@ -1,0 +1,124 @@
+"""Regular/irregular routing, translation to the centroid, refinement, and the geometric baseline.
+
+The paper moves a generated rectangle to the object's centroid when a
+person judges the object regular and solid; pix2grasp decides from the mask:
+
+**The routing rule.** An object is *regular* (translate) when all hold:
+solidity (area over convex-hull area) at least ``min_solidity`` (0.90),
+inner holes below ``max_hole_fraction`` (2 %) of its area, and the centroid
+pixel on the object. Otherwise it is *irregular* (keep the generated
+position): rings, frames, cups seen from above, U-shapes and most
+non-convex meshes, whose centroid may lie in free space.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..datasets.geometry import wrap_angle
+from ..datasets.objects import ObjectShape
+
+__all__ = ["route", "translate_to_centroid", "refine", "geometric_grasp", "ROUTES"]
+
+ROUTES = ("auto", "translate", "keep")
+
+
+def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fraction: float = 0.02) -> tuple[str, str]:
+    """Decide regular vs irregular from an object's shape.
+
+    Returns
+    -------
+    route : str
+        ``regular`` or ``irregular``.
+    reason : str
+        Which test decided it.
+
+    Examples
+    --------
+    >>> from pix2grasp.datasets.objects import object_shape
+    >>> m = np.zeros((50, 50), bool); m[10:40, 15:35] = True
+    >>> route(object_shape(m))
+    ('regular', 'solid')
+    """
+    if shape is None:
+        return "irregular", "no object"
+    if shape.hole_fraction > max_hole_fraction:
+        return "irregular", f"holes {shape.hole_fraction:.0%} of area"
+    if not shape.centroid_on_object:
+        return "irregular", "centroid off the object"
+    if shape.solidity < min_solidity:
+        return "irregular", f"solidity {shape.solidity:.2f}"
+    return "regular", "solid"
+
+
+def translate_to_centroid(params, centroid) -> np.ndarray:
+    """Move rectangles (N, 5) so their centres land on ``centroid`` (2,); angle and size kept.
+
+    References
+    ----------
+    The paper's Pose Translation module and eq. 10.
+    """
+    p = np.array(params, dtype=np.float64).reshape(-1, 5)
+    p[:, :2] = np.asarray(centroid, dtype=np.float64)
+    return p
+
+
+def refine(params, mode: str = "fixed", h: float | None = None, w: float | None = None, mask=None,
+           clearance: float = 6.0) -> np.ndarray:
+    """Set rectangle sizes (N, 5).
+
+    Parameters
+    ----------
+    mode : {'fixed', 'measured'}
+        ``fixed``: ``h`` and ``w`` given (the training medians stored with the
+        model); ``measured``: ``w`` is the object's extent along the opening
+        direction through the rectangle's band, plus ``clearance`` px on each
+        side (``h`` kept, or ``h`` if given).
+    mask : ndarray of bool, shape (H, W)
+        The object, for ``measured``.
+    """
+    p = np.array(params, dtype=np.float64).reshape(-1, 5)
+    if mode == "fixed":
+        if h is not None:
+            p[:, 3] = h
+        if w is not None:
+            p[:, 4] = w
+        return p
+    if mode != "measured":
+        raise ValueError(f"refine mode must be 'fixed' or 'measured', got {mode!r}")
+    if mask is None or not np.any(mask):
+        return p
+    if h is not None:
+        p[:, 3] = h
+    ys, xs = np.nonzero(mask)
+    pts = np.column_stack([xs + 0.5, ys + 0.5])
+    for k in range(len(p)):  # a few rectangles per image; each a vectorised projection
+        u = np.array([np.cos(p[k, 2]), np.sin(p[k, 2])])
+        v = np.array([-u[1], u[0]])
+        rel = pts - p[k, :2]
+        band = np.abs(rel @ v) <= p[k, 3] / 2
+        if band.any():
+            along = rel[band] @ u
+            p[k, :2] += u * (along.max() + along.min()) / 2
+            p[k, 4] = along.max() - along.min() + 1 + 2 * clearance
+    return p
+
+
+def geometric_grasp(shape: ObjectShape, h: float, w: float | None = None, clearance: float = 6.0) -> np.ndarray:
+    """The no-learning baseline: centroid, opening across the minor axis, median size.
+
+    Parameters
+    ----------
+    shape : ObjectShape
+    h : float
+        Plate size, px (the training median).
+    w : float, optional
+        Opening, px; default the object's minor extent plus clearance.
+
+    Returns
+    -------
+    params : ndarray, shape (5,)
+    """
+    theta = float(wrap_angle(shape.major_angle + np.pi / 2))
+    width = w if w is not None else shape.minor_length + 2 * clearance
+    return np.array([shape.centroid[0], shape.centroid[1], theta, h, width])

@@ -1,0 +1,84 @@
+"""Grasp accuracy of generated crops: what Pix2Pix validation and the ablations report.
+
+For each validation image the generated crop's rectangle is extracted,
+mapped back to the source image's pixels and scored with the rectangle
+metric against every ground-truth positive of that image, three ways:
+
+* ``accuracy`` - the extracted rectangle as drawn (a rejected extraction counts wrong);
+* ``accuracy_translated`` - routed automatically and, for regular objects,
+  moved to the object's centroid (the paper's Pose Translation), which
+  separates the angle the generator got right from its position;
+* ``baseline_accuracy`` - the geometric baseline (centroid, opening across
+  the minor axis, the training median plate size), the floor to beat.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..datasets.crop import SquareCrop
+from ..datasets.geometry import params_to_corners
+from ..datasets.metric import evaluate_rectangles
+from ..datasets.objects import object_shape
+from .extraction import extract_pose
+from .routing import geometric_grasp, route, translate_to_centroid
+
+__all__ = ["grasp_scores"]
+
+
+def grasp_scores(fake: np.ndarray, val, index, cfg) -> dict:
+    """Rectangle-metric scores of generated crops (see the module notes).
+
+    Parameters
+    ----------
+    fake : ndarray, shape (N, S, S, 3), uint8
+        Generator outputs for ``val.A[index]``.
+    val : PairData
+        Validation pairs (inputs, masks, manifest rows with crop boxes and ground truth).
+    index : array_like of int, shape (N,)
+    cfg : TrainConfig
+        Colours, thickness and the median plate size.
+
+    Returns
+    -------
+    dict
+        ``accuracy``, ``accuracy_translated``, ``baseline_accuracy``, ``reject_rate``, ``images``.
+    """
+    style = cfg.style
+    preds = {"raw": [], "translated": [], "baseline": []}
+    gt, gt_ids = [], []
+    rejected = 0
+    for k, i in enumerate(index):
+        row = val.rows[i]
+        crop = SquareCrop(row["crop_x0"], row["crop_y0"], row["crop_size"], row["size"])
+        image_id = row["image_id"]
+        g = np.asarray(row["gt_corners"], dtype=float).reshape(-1, 4, 2)
+        gt.append(g)
+        gt_ids += [image_id] * len(g)
+        mask = val.mask[i] > 127
+        shape = object_shape(mask)
+        e = extract_pose(fake[k], original=val.A[i], plate_color=tuple(style["plate_color"]),
+                         opening_color=tuple(style["opening_color"]), thickness=style["thickness"])
+        if e.ok:
+            params = e.params[None]
+            preds["raw"].append((image_id, crop.to_source(params_to_corners(params))))
+            if shape is not None and route(shape)[0] == "regular":
+                params = translate_to_centroid(params, shape.centroid)
+            preds["translated"].append((image_id, crop.to_source(params_to_corners(params))))
+        else:
+            rejected += 1
+        if shape is not None:
+            base = geometric_grasp(shape, h=cfg.median_h)
+            preds["baseline"].append((image_id, crop.to_source(params_to_corners(base))))
+    gt = np.concatenate(gt) if gt else np.zeros((0, 4, 2))
+    out = {"images": len(index), "reject_rate": rejected / max(len(index), 1)}
+    for key, name in (("raw", "accuracy"), ("translated", "accuracy_translated"), ("baseline", "baseline_accuracy")):
+        p = preds[key]
+        if p:
+            corners = np.concatenate([c for _, c in p])
+            ids = [i for i, _ in p]
+            r = evaluate_rectangles(corners, ids, np.zeros(len(ids), int), gt, gt_ids)
+            out[name] = r.accuracy
+        else:
+            out[name] = 0.0
+    return out

@@ -1,0 +1,176 @@
+"""The object in an image: its mask, centroid (image moments) and shape descriptors.
+
+Needed both to place crops (``generators.pairs``) and to find centroids and
+route grasps (``annotator``), so it lives here, below both.
+
+The mask: the table colour is the median of the middle of the view (Cornell's
+white table, pix2grasp's synthetic table), each pixel's colour distance to
+it (in Lab) is binarised with Otsu's threshold, cleaned with a small opening
+and closing, and split into connected components. The component chosen is
+the one containing a given point (a grasp's centre), else the nearest one
+to it, else the best by size and nearness to the image centre; components
+touching the border (table edges, clutter) are a last resort.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+__all__ = ["ObjectShape", "object_mask", "object_shape", "centroid"]
+
+
+def _foreground(image: np.ndarray) -> np.ndarray:
+    lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB).astype(np.float32)
+    h, w = lab.shape[:2]
+    # The table dominates the middle of the view (the object is small), not its border (floor, walls).
+    centre = lab[h // 5 : h - h // 5, w // 5 : w - w // 5].reshape(-1, 3)
+    table = np.median(centre, axis=0)
+    dist = np.linalg.norm(lab - table, axis=2)
+    dist8 = np.clip(dist * (255.0 / max(dist.max(), 1e-6)), 0, 255).astype(np.uint8)
+    thr, fg = cv2.threshold(cv2.GaussianBlur(dist8, (5, 5), 0), 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    # A near-uniform image (no object) gives a meaningless Otsu split: demand real contrast.
+    if thr * max(dist.max(), 1e-6) / 255.0 < 6.0:
+        return np.zeros((h, w), np.uint8)
+    k = np.ones((3, 3), np.uint8)
+    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, k)
+    return cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+
+
+def object_mask(image: np.ndarray, point=None, min_area: int = 30) -> np.ndarray:
+    """Boolean mask of the object in an RGB image.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3), uint8
+    point : (x, y), optional
+        A pixel the object should contain (e.g. a grasp centre), pixel-corner coordinates.
+    min_area : int
+        Smaller components are ignored, px.
+
+    Returns
+    -------
+    mask : ndarray of bool, shape (H, W)
+        All False when no object stands out from the table.
+
+    References
+    ----------
+    The paper's centroid procedure (grey, binarise, moments), with Otsu on a
+    colour distance instead of grey so that light objects on a white table show.
+
+    Examples
+    --------
+    >>> img = np.full((100, 100, 3), 230, np.uint8); img[40:60, 30:70] = (200, 30, 30)
+    >>> int(object_mask(img).sum())
+    800
+    """
+    fg = _foreground(np.ascontiguousarray(image))
+    n, labels, stats, cents = cv2.connectedComponentsWithStats(fg, connectivity=8)
+    if n <= 1:
+        return np.zeros(fg.shape, dtype=bool)
+    h, w = fg.shape
+    areas = stats[1:, cv2.CC_STAT_AREA].astype(float)
+    ok = areas >= min_area
+    if not ok.any():
+        return np.zeros(fg.shape, dtype=bool)
+    x0, y0 = stats[1:, cv2.CC_STAT_LEFT], stats[1:, cv2.CC_STAT_TOP]
+    x1, y1 = x0 + stats[1:, cv2.CC_STAT_WIDTH], y0 + stats[1:, cv2.CC_STAT_HEIGHT]
+    touches = (x0 <= 0) | (y0 <= 0) | (x1 >= w) | (y1 >= h)
+    if point is not None:
+        px = int(np.clip(np.floor(point[0]), 0, w - 1))
+        py = int(np.clip(np.floor(point[1]), 0, h - 1))
+        lab = labels[py, px]
+        if lab > 0 and ok[lab - 1]:
+            return labels == lab
+        ys, xs = np.nonzero(ok[labels - 1] & (labels > 0))
+        d = np.hypot(xs + 0.5 - point[0], ys + 0.5 - point[1])
+        return labels == labels[ys[np.argmin(d)], xs[np.argmin(d)]]
+    centre = np.array([w / 2, h / 2])
+    dist = np.linalg.norm(cents[1:] - centre, axis=1) / np.hypot(w, h)
+    # Components touching the border (floor, table edges) only when nothing else stands out.
+    candidates = ok & ~touches if (ok & ~touches).any() else ok
+    score = np.where(candidates, areas * np.exp(-4 * dist), -1)
+    return labels == (np.argmax(score) + 1)
+
+
+def centroid(mask: np.ndarray) -> np.ndarray:
+    """Centroid ``(c_x, c_y)`` of a mask from image moments, pixel-corner coordinates; NaN if empty.
+
+    References
+    ----------
+    The paper's eq. 10: ``c_x = M10 / M00``, ``c_y = M01 / M00``.
+    """
+    m = cv2.moments(mask.astype(np.uint8), binaryImage=True)
+    if m["m00"] == 0:
+        return np.array([np.nan, np.nan])
+    return np.array([m["m10"] / m["m00"] + 0.5, m["m01"] / m["m00"] + 0.5])
+
+
+@dataclass
+class ObjectShape:
+    """Shape descriptors of an object mask.
+
+    Attributes
+    ----------
+    area : int
+        px.
+    centroid : ndarray, shape (2,)
+        Eq. 10, px.
+    solidity : float
+        Area over convex-hull area (1 for convex shapes).
+    hole_fraction : float
+        Area of inner holes (contour hierarchy) over the object's area.
+    centroid_on_object : bool
+        Whether the centroid pixel belongs to the object (false for rings, U-shapes).
+    major_angle : float
+        Direction of the principal axis (rad, y-down), from second moments.
+    minor_length, major_length : float
+        Extents across and along the principal axis, px.
+    """
+
+    area: int
+    centroid: np.ndarray
+    solidity: float
+    hole_fraction: float
+    centroid_on_object: bool
+    major_angle: float
+    minor_length: float
+    major_length: float
+
+
+def object_shape(mask: np.ndarray) -> ObjectShape | None:
+    """Descriptors of a mask's shape; None for an empty mask."""
+    m = mask.astype(np.uint8)
+    area = int(m.sum())
+    if area == 0:
+        return None
+    c = centroid(mask)
+    contours, hierarchy = cv2.findContours(m, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+    outer = [k for k in range(len(contours)) if hierarchy[0][k][3] < 0]
+    holes = [k for k in range(len(contours)) if hierarchy[0][k][3] >= 0]
+    hull_area = sum(cv2.contourArea(cv2.convexHull(contours[k])) for k in outer)
+    outer_area = sum(cv2.contourArea(contours[k]) for k in outer)
+    hole_area = sum(cv2.contourArea(contours[k]) for k in holes)
+    solidity = float(min(1.0, (outer_area - hole_area) / hull_area)) if hull_area > 0 else 1.0
+    h, w = m.shape
+    on = bool(m[int(np.clip(c[1] - 0.5, 0, h - 1)), int(np.clip(c[0] - 0.5, 0, w - 1))])
+    ys, xs = np.nonzero(m)
+    pts = np.column_stack([xs + 0.5, ys + 0.5]) - c
+    cov = pts.T @ pts / len(pts)
+    evals, evecs = np.linalg.eigh(cov)
+    major = evecs[:, 1]
+    angle = float(np.arctan2(major[1], major[0]))
+    proj_major = pts @ major
+    proj_minor = pts @ evecs[:, 0]
+    return ObjectShape(
+        area=area,
+        centroid=c,
+        solidity=solidity,
+        hole_fraction=float(hole_area / max(outer_area, 1.0)),
+        centroid_on_object=on,
+        major_angle=angle,
+        minor_length=float(proj_minor.max() - proj_minor.min() + 1),
+        major_length=float(proj_major.max() - proj_major.min() + 1),
+    )

@@ -1,0 +1,156 @@
+"""Batched Pix2Pix inference over images of any size, with the checkpoint's crop policy.
+
+Eval mode by default; ``stochastic`` keeps dropout on (the paper's noise)
+and draws several samples per image, each from its own seed.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import torch
+
+from ..datasets.cornell import IMAGE_SUFFIXES
+from ..datasets.crop import SquareCrop
+from ..datasets.images import read_rgb, write_rgb
+from ..datasets.objects import object_mask
+from ..datasets.problems import InputError, Problems
+from ..datasets.tables import write_table
+from .drawing import RectangleStyle
+from .pairs import crop_for
+from .training import TrainConfig, build_models, load_checkpoint, resolve_device, to_uint8
+
+__all__ = ["Pix2PixModel", "list_images", "generate_folder"]
+
+
+# Cornell depth (pcd0100d.tiff), object masks, and pix2grasp's own generated crops are not inputs.
+_AUXILIARY = re.compile(r"^(pcd\d+d|.*mask|.*_fake\d*|.*_input|.*_overlay)$")
+
+
+def list_images(folder) -> list[Path]:
+    """Image files of a folder (recursively), sorted; label and mask files excluded.
+
+    Raises
+    ------
+    InputError
+        Missing folder or no images.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(folder, "no such folder")
+    files = sorted(p for p in folder.rglob("*") if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES
+                   and not _AUXILIARY.match(p.stem) and not p.name.startswith("."))
+    if not files:
+        raise InputError(folder, "no images in this folder")
+    return files
+
+
+class Pix2PixModel:
+    """A trained generator ready for inference.
+
+    Parameters
+    ----------
+    checkpoint : str or Path
+    device : str
+        ``auto`` uses CUDA when present.
+
+    Attributes
+    ----------
+    config : TrainConfig
+    style : RectangleStyle
+        Colours and thickness the model draws with.
+    """
+
+    def __init__(self, checkpoint, device: str = "auto"):
+        self.device = resolve_device(device)
+        state = load_checkpoint(checkpoint, map_location=self.device)
+        self.config = TrainConfig.from_dict(state["config"])
+        self.style = RectangleStyle.from_dict(self.config.style)
+        self.G, _ = build_models(self.config, self.device)
+        self.G.load_state_dict(state["generator"])
+        self.G.eval()
+        self.step = int(state["step"])
+
+    def crop(self, image: np.ndarray) -> SquareCrop:
+        """The crop the model was trained with (``labels`` crops fall back to ``object``: no labels here)."""
+        policy = "object" if self.config.crop == "labels" else self.config.crop
+        return crop_for(image, policy, self.config.crop_size, self.config.size)
+
+    def _inputs(self, crops_a: list[np.ndarray]) -> torch.Tensor:
+        arrs = []
+        for a in crops_a:
+            if self.config.mask_channel:
+                a = np.concatenate([a, (object_mask(a) * 255).astype(np.uint8)[..., None]], axis=2)
+            arrs.append(a)
+        t = torch.from_numpy(np.stack(arrs)).permute(0, 3, 1, 2).float() / 127.5 - 1
+        return t.to(self.device)
+
+    @torch.no_grad()
+    def generate(self, crops_a: list[np.ndarray], stochastic: bool = False, seed: int = 0) -> np.ndarray:
+        """Generated crops (N, S, S, 3) uint8 for input crops (each (S, S, 3) uint8)."""
+        x = self._inputs(crops_a)
+        if stochastic:
+            torch.manual_seed(seed)
+            for m in self.G.modules():  # dropout on, BatchNorm statistics frozen
+                if isinstance(m, torch.nn.Dropout):
+                    m.train()
+        try:
+            return to_uint8(self.G(x))
+        finally:
+            self.G.eval()
+
+
+def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = "auto", stochastic: bool = False,
+                    samples: int = 1, seed: int = 0, problems: Problems | None = None, progress: bool = True) -> dict:
+    """Generate rectangles for every image of a folder.
+
+    Writes ``OUT/<stem>_fake.png`` (``_fake<k>.png`` per sample when
+    stochastic), ``OUT/<stem>_input.png`` (the crop fed in) and
+    ``OUT/generated.parquet`` (image, crop box, sample, output file).
+
+    Returns
+    -------
+    summary : dict
+        ``images``, ``outputs``, ``skipped``, ``manifest``.
+    """
+    from tqdm import tqdm
+
+    problems = problems if problems is not None else Problems()
+    if samples < 1:
+        raise ValueError("samples must be at least 1")
+    model = Pix2PixModel(checkpoint, device)
+    files = list_images(images)
+    out = Path(out)
+    rows = []
+    n_samples = samples if stochastic else 1
+    bar = tqdm(total=len(files), desc="generate", unit="img", disable=not progress)
+    for start in range(0, len(files), batch_size):
+        batch, crops, inputs = [], [], []
+        for f in files[start : start + batch_size]:
+            try:
+                img = read_rgb(f)
+            except InputError as err:
+                problems.add_error(err, kind="unreadable images")
+                continue
+            c = model.crop(img)
+            batch.append(f)
+            crops.append(c)
+            inputs.append(c.apply(img))
+        for k in range(n_samples):
+            fakes = model.generate(inputs, stochastic, seed + k) if inputs else []
+            for f, c, a, fake in zip(batch, crops, inputs, fakes):
+                name = f"{f.stem}_fake{k}.png" if stochastic else f"{f.stem}_fake.png"
+                write_rgb(out / name, fake)
+                if k == 0:
+                    write_rgb(out / f"{f.stem}_input.png", a)
+                rows.append({"image": str(f), "output": name, "sample": k, "crop_x0": c.x0, "crop_y0": c.y0,
+                             "crop_size": c.size, "size": c.out})
+        bar.update(len(files[start : start + batch_size]))
+    bar.close()
+    write_table(out / "generated.parquet", pa.Table.from_pylist(rows) if rows else pa.table({"image": []}),
+                kind="generated")
+    return {"images": len({r["image"] for r in rows}), "outputs": len(rows), "skipped": problems.summary(),
+            "manifest": str(out / "generated.parquet")}

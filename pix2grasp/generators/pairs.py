@@ -1,0 +1,192 @@
+"""Paired images for Pix2Pix from any Cornell-format dataset, in the pix2pix "aligned" layout.
+
+A = the image cropped to a square and resized; B = A with one positive
+rectangle drawn (DESIGN.md colours) after cropping, so lines stay crisp.
+``OUT/train``, ``OUT/val`` (and ``OUT/test``) hold ``A|B`` side by side,
+readable by the reference pytorch-CycleGAN-and-pix2pix code unchanged;
+``OUT/pairs.parquet`` maps each pair to its source image, rectangle and crop
+box, and ``OUT/masks/`` holds the object mask of every A (an optional extra
+input channel).
+
+Crop policies:
+
+* ``object`` - a square around the object found in the image (the same
+  object mask the annotator uses, so training and annotation crop alike);
+* ``center`` - a square at the image centre;
+* ``labels`` - around the ground-truth rectangles. It leaks the answer, so it
+  is for training only: annotation cannot use it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+from ..datasets.convert import read_samples
+from ..datasets.crop import SquareCrop
+from ..datasets.geometry import corners_to_params
+from ..datasets.images import write_rgb
+from ..datasets.objects import centroid, object_mask
+from ..datasets.problems import InputError, Problems
+from ..datasets.splits import image_wise_split, object_wise_split
+from ..datasets.tables import write_table
+from .drawing import RectangleStyle, draw_rectangles
+
+__all__ = ["CROP_POLICIES", "crop_for", "make_pairs", "nearest_to_centre"]
+
+CROP_POLICIES = ("object", "center", "labels")
+
+
+def crop_for(image: np.ndarray, policy: str, crop_size: int, out_size: int, rectangles=None) -> SquareCrop:
+    """The square crop of one image under a policy.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3)
+    policy : {'object', 'center', 'labels'}
+    crop_size : int
+        Side of the window in source pixels (the paper: 300).
+    out_size : int
+        Side after resizing (the paper: 256).
+    rectangles : ndarray, shape (N, 4, 2), optional
+        Ground truth, for ``labels``.
+
+    Returns
+    -------
+    SquareCrop
+        ``object`` falls back to the image centre when no object stands out.
+    """
+    h, w = image.shape[:2]
+    centre = (w / 2, h / 2)
+    if policy == "object":
+        c = centroid(object_mask(image))
+        if np.isfinite(c).all():
+            centre = tuple(c)
+    elif policy == "labels":
+        if rectangles is None or len(rectangles) == 0:
+            raise ValueError("the 'labels' crop needs ground-truth rectangles")
+        centre = tuple(np.asarray(rectangles).reshape(-1, 2).mean(axis=0))
+    elif policy != "center":
+        raise ValueError(f"unknown crop policy {policy!r}; choose from {', '.join(CROP_POLICIES)}")
+    return SquareCrop.centred(centre, crop_size, out_size)
+
+
+def nearest_to_centre(corners: np.ndarray) -> int:
+    """Index of the rectangle nearest the mean of all rectangle centres (the ``one`` target)."""
+    centres = np.asarray(corners).mean(axis=1)
+    return int(np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1)))
+
+
+def make_pairs(
+    dataset,
+    out,
+    size: int = 256,
+    crop: str = "object",
+    crop_size: int = 300,
+    style: RectangleStyle = RectangleStyle(),
+    targets: str = "all",
+    split: str = "image",
+    val_fraction: float = 0.1,
+    test_fraction: float = 0.0,
+    seed: int = 0,
+    problems: Problems | None = None,
+    progress: bool = True,
+) -> dict:
+    """Write Pix2Pix pairs for every positive rectangle of a dataset.
+
+    Parameters
+    ----------
+    dataset : str or Path
+        Cornell or Jacquard folder, or a Parquet table.
+    out : str or Path
+    size : int
+        Side of A and B, px.
+    crop : {'object', 'center', 'labels'}
+    crop_size : int
+        Crop window side in source pixels.
+    style : RectangleStyle
+        Colours and thickness of the drawn rectangle.
+    targets : {'all', 'one'}
+        One pair per positive (the paper's way) or one per image.
+    split : {'image', 'object'}
+        Image-wise or object-wise train/val/test split.
+    val_fraction, test_fraction : float
+    seed : int
+
+    Returns
+    -------
+    summary : dict
+        ``pairs`` per split, ``images``, ``skipped``, ``median_h``, ``median_w`` (px
+        in the crop), ``manifest``.
+
+    Raises
+    ------
+    InputError
+        The dataset has no positive rectangles.
+    """
+    from tqdm import tqdm
+
+    if targets not in ("all", "one"):
+        raise ValueError(f"targets must be 'all' or 'one', got {targets!r}")
+    if split not in ("image", "object"):
+        raise ValueError(f"split must be 'image' or 'object', got {split!r}")
+    if crop not in CROP_POLICIES:
+        raise ValueError(f"unknown crop policy {crop!r}; choose from {', '.join(CROP_POLICIES)}")
+    problems = problems if problems is not None else Problems()
+    samples, _ = read_samples(dataset, problems)
+    samples = [s for s in samples if len(s.positives)]
+    if not samples:
+        raise InputError(dataset, "no positive rectangles to make pairs from")
+    out = Path(out)
+    if split == "object":
+        ids = [s.object_id or s.image_id for s in samples]
+        assign = object_wise_split(ids, val_fraction, test_fraction, seed)
+    else:
+        assign = image_wise_split(len(samples), val_fraction, test_fraction, seed)
+    rows = []
+    for s, part in tqdm(list(zip(samples, assign)), desc="pairs", unit="img", disable=not progress):
+        try:
+            image = s.read_image()
+        except InputError as err:
+            problems.add_error(err, kind="unreadable images")
+            continue
+        box = crop_for(image, crop, crop_size, size, s.positives)
+        a = box.apply(image)
+        mask = box.apply(object_mask(image).astype(np.uint8) * 255)
+        chosen = range(len(s.positives)) if targets == "all" else [nearest_to_centre(s.positives)]
+        for k in chosen:
+            rect = box.to_crop(s.positives[k : k + 1])
+            b = draw_rectangles(a, rect, style)
+            name = f"{s.image_id}_{k}"
+            write_rgb(out / part / f"{name}.png", np.concatenate([a, b], axis=1))
+            write_rgb(out / "masks" / part / f"{name}.png", np.repeat(mask[..., None], 3, axis=2))
+            p = corners_to_params(rect)[0]
+            rows.append({
+                "pair": f"{part}/{name}.png", "split": part, "image_id": s.image_id, "image": s.image,
+                "object_id": s.object_id, "rect_index": k, "crop_x0": box.x0, "crop_y0": box.y0,
+                "crop_size": box.size, "size": size, "x": p[0], "y": p[1], "theta": p[2], "h": p[3], "w": p[4],
+                "corners": rect.reshape(-1).tolist(),
+                # every positive of the source image, source pixels: the ground truth for validation
+                "gt_corners": np.asarray(s.positives).reshape(-1).tolist(),
+                "category": s.extra.get("category"),
+            })
+    if not rows:
+        raise InputError(dataset, "no readable images to make pairs from")
+    table = pa.Table.from_pylist(rows)
+    root = str(Path(samples[0].root).resolve())
+    meta = {"root": root, "crop": crop, "crop_size": crop_size, "size": size, "style": style.to_dict(),
+            "targets": targets, "split": split, "seed": seed}
+    table = table.replace_schema_metadata({"pix2grasp_pairs": json.dumps(meta)})
+    write_table(out / "pairs.parquet", table, kind="pairs")
+    counts = {p: int(sum(r["split"] == p for r in rows)) for p in ("train", "val", "test")}
+    return {
+        "pairs": counts,
+        "images": len({r["image_id"] for r in rows}),
+        "median_h": float(np.median([r["h"] for r in rows])),
+        "median_w": float(np.median([r["w"] for r in rows])),
+        "manifest": str(out / "pairs.parquet"),
+        "skipped": problems.summary(),
+    }

@@ -1,0 +1,458 @@
+"""Pix2Pix training: step-based, checkpointed, resumable, validated by grasp accuracy, CPU or GPUs.
+
+The paper's recipe (and the reference code's): vanilla GAN loss (BCE with
+logits; LSGAN as an option), L1 weight 100, the discriminator's loss halved
+(eq. 6), Adam 2e-4 with betas (0.5, 0.999), a constant learning rate then a
+linear decay to zero, jitter-crop and flip augmentation. Augmentation is
+applied to A and to the rectangle before B is drawn, so targets stay crisp.
+
+Every batch is a function of ``(seed, step, rank)`` and the RNG states go
+into each checkpoint, so ``resume`` continues exactly. A checkpoint is one
+torch file: ``generator``, ``discriminator``, both optimizer states,
+``step``, ``config`` (network sizes, crop policy, colours, thickness, the
+median h and w of the training rectangles) and the RNG states; written to a
+temporary file and renamed, so a half-written checkpoint never exists.
+
+Several GPUs (or CPU processes): launch with ``torchrun --nproc_per_node N``;
+each rank draws its own batches, gradients are averaged by
+DistributedDataParallel, and rank 0 alone writes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Callable
+
+import cv2
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import torch
+from torch import nn
+
+from ..datasets.files import atomic_path
+from ..datasets.geometry import affine
+from ..datasets.images import read_rgb
+from ..datasets.problems import InputError
+from ..datasets.tables import write_table
+from .drawing import RectangleStyle, draw_rectangles
+from .networks import define_D, define_G
+
+__all__ = ["TrainConfig", "PairData", "train", "load_checkpoint", "save_checkpoint", "resolve_device", "CHECKPOINT_FORMAT"]
+
+CHECKPOINT_FORMAT = "pix2grasp-pix2pix"
+CHECKPOINT_VERSION = 1
+
+
+@dataclass
+class TrainConfig:
+    """Everything a run needs and a checkpoint records.
+
+    ``size``, ``crop``, ``crop_size``, ``style``, ``median_h`` and ``median_w`` come
+    from the pairs; the rest are training choices. ``head``: ``image`` (the
+    paper's U-Net output) or ``layer`` (paint only the rectangle layer);
+    ``mask_channel``: the object mask as a fourth input channel;
+    ``edge_weight``: extra L1 weight on the rectangle's pixels.
+    """
+
+    steps: int = 100_000
+    save_every: int = 1000
+    patch: int = 70
+    ngf: int = 64
+    ndf: int = 64
+    size: int = 256
+    batch_size: int = 1
+    lr: float = 2e-4
+    beta1: float = 0.5
+    lambda_l1: float = 100.0
+    gan_mode: str = "vanilla"
+    decay_start: float = 0.5
+    head: str = "image"
+    mask_channel: bool = False
+    edge_weight: float = 0.0
+    label_smoothing: float = 0.0
+    jitter: float = 30 / 256
+    flip: bool = True
+    seed: int = 0
+    amp: bool = False
+    val_images: int = 64
+    crop: str = "object"
+    crop_size: int = 300
+    style: dict = field(default_factory=lambda: RectangleStyle().to_dict())
+    median_h: float = 0.0
+    median_w: float = 0.0
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrainConfig":
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in names})
+
+
+def resolve_device(device: str = "auto") -> torch.device:
+    """``auto``: CUDA when present, else CPU."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
+
+
+class PairData:
+    """Pairs held in memory as A images, masks and rectangle corners (crop pixels).
+
+    Parameters
+    ----------
+    root : str or Path
+        A folder written by :func:`~.pairs.make_pairs`.
+    split : str
+        ``train``, ``val`` or ``test``.
+    """
+
+    def __init__(self, root, split: str = "train"):
+        self.root = Path(root)
+        manifest = self.root / "pairs.parquet"
+        if not manifest.is_file():
+            raise InputError(self.root, "no pairs.parquet here: make pairs with `pix2grasp pairs` first")
+        table = pq.read_table(manifest)
+        meta = json.loads((table.schema.metadata or {}).get(b"pix2grasp_pairs", b"{}"))
+        self.meta = meta
+        rows = [r for r in table.to_pylist() if r["split"] == split]
+        self.rows = rows
+        n = len(rows)
+        size = int(meta.get("size", 256))
+        self.size = size
+        self.A = np.zeros((n, size, size, 3), np.uint8)
+        self.mask = np.zeros((n, size, size), np.uint8)
+        for i, r in enumerate(rows):
+            ab = read_rgb(self.root / r["pair"])
+            self.A[i] = ab[:, :size]
+            self.mask[i] = read_rgb(self.root / "masks" / r["pair"])[..., 0]
+        self.corners = np.array([r["corners"] for r in rows], dtype=np.float64).reshape(n, 4, 2)
+        self.all_rows = table
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
+              mask_channel: bool):
+        """Augmented (A, B) tensors in [-1, 1], shapes (N, C, S, S): jitter-crop and flip, then draw B."""
+        s = self.size
+        load = int(round(s * (1 + jitter)))
+        a_out, b_out = [], []
+        for i in index:
+            a, m = self.A[i], self.mask[i]
+            c = self.corners[i : i + 1]
+            if load > s:
+                a = cv2.resize(a, (load, load), interpolation=cv2.INTER_LINEAR)
+                m = cv2.resize(m, (load, load), interpolation=cv2.INTER_NEAREST)
+                ox, oy = (int(v) for v in rng.integers(0, load - s + 1, 2))
+                a, m = a[oy : oy + s, ox : ox + s], m[oy : oy + s, ox : ox + s]
+                f = load / s
+                c = affine(c, [[f, 0, -ox], [0, f, -oy]])
+            if flip and rng.random() < 0.5:
+                a, m = a[:, ::-1], m[:, ::-1]
+                c = affine(c, [[-1, 0, s], [0, 1, 0]])
+            b = draw_rectangles(a, c, style)
+            if mask_channel:
+                a = np.concatenate([a, m[..., None]], axis=2)
+            a_out.append(np.ascontiguousarray(a))
+            b_out.append(b)
+        to_t = lambda x: torch.from_numpy(np.stack(x)).permute(0, 3, 1, 2).float() / 127.5 - 1  # noqa: E731
+        return to_t(a_out), to_t(b_out)
+
+    def inputs(self, index, mask_channel: bool) -> torch.Tensor:
+        """Un-augmented A (with the mask channel when asked), (N, C, S, S) in [-1, 1]."""
+        a = self.A[index]
+        if mask_channel:
+            a = np.concatenate([a, self.mask[index][..., None]], axis=3)
+        return torch.from_numpy(np.ascontiguousarray(a)).permute(0, 3, 1, 2).float() / 127.5 - 1
+
+
+def _gan_loss(mode: str):
+    if mode == "vanilla":
+        return nn.BCEWithLogitsLoss()
+    if mode == "lsgan":
+        return nn.MSELoss()
+    raise ValueError(f"gan_mode must be 'vanilla' or 'lsgan', got {mode!r}")
+
+
+def _lr_lambda(cfg: TrainConfig):
+    start = int(cfg.steps * cfg.decay_start)
+
+    def f(step):
+        if step < start:
+            return 1.0
+        return max(0.0, 1.0 - (step - start) / max(1, cfg.steps - start))
+
+    return f
+
+
+def save_checkpoint(path, state: dict) -> Path:
+    """Write a checkpoint atomically (temp file, then rename)."""
+    with atomic_path(path) as tmp:
+        torch.save(state, tmp)
+    return Path(path)
+
+
+def load_checkpoint(path, map_location="cpu") -> dict:
+    """Read a pix2grasp checkpoint, refusing other formats, newer versions and corrupt files.
+
+    Raises
+    ------
+    InputError
+    """
+    path = Path(path)
+    try:
+        state = torch.load(path, map_location=map_location, weights_only=False)
+    except FileNotFoundError:
+        raise InputError(path, "no such checkpoint") from None
+    except Exception as err:  # torch raises many types for truncated or foreign files
+        raise InputError(path, f"not a readable checkpoint ({err.__class__.__name__})") from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise InputError(path, "not a pix2grasp Pix2Pix checkpoint")
+    if int(state.get("version", 0)) > CHECKPOINT_VERSION:
+        raise InputError(path, f"checkpoint version {state['version']} is newer than this pix2grasp")
+    return state
+
+
+def build_models(cfg: TrainConfig, device):
+    style = RectangleStyle.from_dict(cfg.style)
+    in_nc = 4 if cfg.mask_channel else 3
+    G = define_G(cfg.size, cfg.ngf, in_nc, cfg.head, plate_color=style.plate_color,
+                 opening_color=style.opening_color).to(device)
+    D = define_D(cfg.patch, cfg.ndf, in_nc + 3).to(device)
+    return G, D
+
+
+def _edge_weights(b_real: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+    """1 where B differs from A (the drawn rectangle), 0 elsewhere, (N, 1, S, S)."""
+    return ((b_real - a[:, :3]).abs().amax(dim=1, keepdim=True) > 0.05).float()
+
+
+def train(
+    pairs,
+    run,
+    config: TrainConfig,
+    device: str = "auto",
+    resume: bool = False,
+    score_fn: Callable | None = None,
+    progress: bool = True,
+    stop_after: int | None = None,
+) -> dict:
+    """Train Pix2Pix on pairs, writing checkpoints and metrics into ``run``.
+
+    Parameters
+    ----------
+    pairs : str or Path
+        A folder from :func:`~.pairs.make_pairs`.
+    run : str or Path
+        The run folder: ``config.json``, ``checkpoints/step_XXXXXXX.pt``,
+        ``latest.pt``, ``best.pt``, ``metrics.parquet``.
+    config : TrainConfig
+        Crop, size, style and medians are taken from the pairs.
+    device : str
+        ``auto``, ``cpu``, ``cuda``, ``cuda:1``...
+    resume : bool
+        Continue from ``run/latest.pt`` exactly.
+    score_fn : callable, optional
+        ``score_fn(fake, data, index, config) -> dict`` of validation metrics
+        with at least ``accuracy`` (the annotator's); validation L1 is always
+        recorded. ``best.pt`` follows ``accuracy`` when given, else the L1.
+    stop_after : int, optional
+        Stop after this many steps of this call (tests use it to interrupt).
+
+    Returns
+    -------
+    summary : dict
+        ``step``, ``seconds``, ``seconds_per_step``, last losses and metrics, paths.
+    """
+    from tqdm import tqdm
+
+    rank = int(os.environ.get("RANK", 0))
+    world = int(os.environ.get("WORLD_SIZE", 1))
+    dev = resolve_device(device)
+    if world > 1:
+        import torch.distributed as dist
+
+        if not dist.is_initialized():
+            dist.init_process_group("nccl" if dev.type == "cuda" else "gloo")
+        if dev.type == "cuda":
+            dev = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
+            torch.cuda.set_device(dev)
+    run = Path(run)
+    data = PairData(pairs, "train")
+    if len(data) == 0:
+        raise InputError(pairs, "no training pairs")
+    val = PairData(pairs, "val")
+    meta = data.meta
+    cfg = config
+    cfg.size, cfg.crop, cfg.crop_size = int(meta["size"]), meta["crop"], int(meta["crop_size"])
+    cfg.style = meta["style"]
+    h_train, w_train = _sides(data.corners)
+    cfg.median_h, cfg.median_w = float(np.median(h_train)), float(np.median(w_train))
+    style = RectangleStyle.from_dict(cfg.style)
+
+    torch.manual_seed(cfg.seed)
+    G, D = build_models(cfg, dev)
+    if dev.type == "cuda":
+        G = G.to(memory_format=torch.channels_last)
+        D = D.to(memory_format=torch.channels_last)
+    opt_g = torch.optim.Adam(G.parameters(), lr=cfg.lr, betas=(cfg.beta1, 0.999))
+    opt_d = torch.optim.Adam(D.parameters(), lr=cfg.lr, betas=(cfg.beta1, 0.999))
+    sched_g = torch.optim.lr_scheduler.LambdaLR(opt_g, _lr_lambda(cfg))
+    sched_d = torch.optim.lr_scheduler.LambdaLR(opt_d, _lr_lambda(cfg))
+    use_amp = cfg.amp and dev.type == "cuda"
+    scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
+    step = 0
+    best = None
+    if resume and (run / "latest.pt").is_file():
+        state = load_checkpoint(run / "latest.pt", map_location=dev)
+        G.load_state_dict(state["generator"])
+        D.load_state_dict(state["discriminator"])
+        opt_g.load_state_dict(state["opt_g"])
+        opt_d.load_state_dict(state["opt_d"])
+        sched_g.load_state_dict(state["sched_g"])
+        sched_d.load_state_dict(state["sched_d"])
+        scaler.load_state_dict(state.get("scaler", {}))
+        torch.set_rng_state(state["torch_rng"])
+        step = int(state["step"])
+        best = state.get("best")
+    elif rank == 0:
+        run.mkdir(parents=True, exist_ok=True)
+        with atomic_path(run / "config.json") as tmp:
+            tmp.write_text(json.dumps(asdict(cfg), indent=2))
+    if world > 1:
+        from torch.nn.parallel import DistributedDataParallel as DDP
+
+        ids = [dev.index] if dev.type == "cuda" else None
+        G, D = DDP(G, device_ids=ids), DDP(D, device_ids=ids)
+    gan = _gan_loss(cfg.gan_mode)
+    l1 = nn.L1Loss(reduction="none")
+    real_label = 1.0 - cfg.label_smoothing
+    target = step + (stop_after if stop_after is not None else cfg.steps - step)
+    target = min(target, cfg.steps)
+    bar = tqdm(total=target - step, desc="train", unit="step", disable=not progress or rank != 0)
+    t0 = time.perf_counter()
+    start_step = step
+    losses = {}
+    while step < target:
+        rng = np.random.default_rng([cfg.seed, step, rank])
+        index = rng.integers(0, len(data), cfg.batch_size)
+        a, b = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel)
+        a, b = a.to(dev), b.to(dev)
+        if dev.type == "cuda":
+            a, b = a.contiguous(memory_format=torch.channels_last), b.contiguous(memory_format=torch.channels_last)
+        G.train()
+        D.train()
+        with torch.autocast(dev.type, enabled=use_amp):
+            fake = G(a)
+        # Discriminator: real pairs vs generated pairs, loss halved (eq. 6).
+        opt_d.zero_grad(set_to_none=True)
+        with torch.autocast(dev.type, enabled=use_amp):
+            pred_fake = D(torch.cat([a, fake.detach()], 1))
+            pred_real = D(torch.cat([a, b], 1))
+            loss_d = 0.5 * (gan(pred_fake, torch.zeros_like(pred_fake))
+                            + gan(pred_real, torch.full_like(pred_real, real_label)))
+        scaler.scale(loss_d).backward()
+        scaler.step(opt_d)
+        # Generator: fool D and stay close to B in L1.
+        opt_g.zero_grad(set_to_none=True)
+        with torch.autocast(dev.type, enabled=use_amp):
+            pred = D(torch.cat([a, fake], 1))
+            loss_gan = gan(pred, torch.ones_like(pred))
+            w = 1.0 + cfg.edge_weight * _edge_weights(b, a) if cfg.edge_weight else 1.0
+            loss_l1 = (l1(fake.float(), b.float()) * w).mean()
+            loss_g = loss_gan + cfg.lambda_l1 * loss_l1
+        scaler.scale(loss_g).backward()
+        scaler.step(opt_g)
+        scaler.update()
+        sched_g.step()
+        sched_d.step()
+        step += 1
+        losses = {"loss_d": loss_d.item(), "loss_g_gan": loss_gan.item(), "loss_l1": loss_l1.item()}
+        bar.update()
+        bar.set_postfix(d=f"{losses['loss_d']:.3f}", g=f"{losses['loss_g_gan']:.3f}", l1=f"{losses['loss_l1']:.3f}")
+        if step % cfg.save_every == 0 or step == cfg.steps:
+            if rank == 0:
+                g_plain = G.module if hasattr(G, "module") else G
+                d_plain = D.module if hasattr(D, "module") else D
+                metrics = validate(g_plain, val, cfg, dev, score_fn)
+                metrics.update({"step": step, **losses, "seconds": time.perf_counter() - t0})
+                _append_metrics(run / "metrics.parquet", metrics)
+                key = metrics.get("accuracy", -metrics["val_l1"])
+                state = {
+                    "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": step,
+                    "config": asdict(cfg), "generator": g_plain.state_dict(), "discriminator": d_plain.state_dict(),
+                    "opt_g": opt_g.state_dict(), "opt_d": opt_d.state_dict(), "sched_g": sched_g.state_dict(),
+                    "sched_d": sched_d.state_dict(), "scaler": scaler.state_dict(), "torch_rng": torch.get_rng_state(),
+                    "metrics": metrics, "best": best,
+                }
+                if best is None or key > best["key"]:
+                    best = {"key": float(key), "step": step}
+                    state["best"] = best
+                    save_checkpoint(run / "best.pt", state)
+                save_checkpoint(run / "checkpoints" / f"step_{step:07d}.pt", state)
+                save_checkpoint(run / "latest.pt", state)
+            if world > 1:
+                torch.distributed.barrier()
+    bar.close()
+    seconds = time.perf_counter() - t0
+    return {
+        "step": step,
+        "seconds": seconds,
+        "seconds_per_step": seconds / max(step - start_step, 1),
+        **losses,
+        "best": best,
+        "run": str(run),
+    }
+
+
+def _sides(corners: np.ndarray):
+    """Plate sizes h = |p1 p2| and openings w = |p0 p1| of corners (N, 4, 2)."""
+    h = np.linalg.norm(corners[:, 2] - corners[:, 1], axis=1)
+    w = np.linalg.norm(corners[:, 1] - corners[:, 0], axis=1)
+    return h, w
+
+
+def _append_metrics(path: Path, metrics: dict) -> None:
+    row = pa.Table.from_pylist([metrics])
+    if path.is_file():
+        old = pq.read_table(path)
+        row = pa.concat_tables([old, row.cast(old.schema)]) if set(old.column_names) == set(row.column_names) \
+            else pa.concat_tables([old, row], promote_options="default")
+    write_table(path, row, kind="metrics")
+
+
+@torch.no_grad()
+def generate_batch(G: nn.Module, a: torch.Tensor, batch_size: int = 16) -> torch.Tensor:
+    """Run the generator on inputs (N, C, S, S) in chunks; returns (N, 3, S, S) in [-1, 1]."""
+    out = [G(a[i : i + batch_size]) for i in range(0, len(a), batch_size)]
+    return torch.cat(out) if out else a[:, :3]
+
+
+def to_uint8(t: torch.Tensor) -> np.ndarray:
+    """(N, 3, S, S) in [-1, 1] to (N, S, S, 3) uint8."""
+    return ((t.clamp(-1, 1) + 1) * 127.5).round().byte().permute(0, 2, 3, 1).cpu().numpy()
+
+
+def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=None) -> dict:
+    """Validation L1 on one pair per val image, and ``score_fn``'s grasp metrics on the same images."""
+    if len(val) == 0:
+        return {"val_l1": float("nan")}
+    firsts = {}
+    for i, r in enumerate(val.rows):
+        firsts.setdefault(r["image_id"], i)
+    index = np.array(sorted(firsts.values()))[: cfg.val_images]
+    style = RectangleStyle.from_dict(cfg.style)
+    G.eval()
+    a = val.inputs(index, cfg.mask_channel).to(device)
+    fake = generate_batch(G, a)
+    b = torch.stack([torch.from_numpy(draw_rectangles(val.A[i], val.corners[i : i + 1], style)) for i in index])
+    b = b.permute(0, 3, 1, 2).float().to(device) / 127.5 - 1
+    metrics = {"val_l1": float((fake - b).abs().mean())}
+    if score_fn is not None:
+        metrics.update(score_fn(to_uint8(fake), val, index, cfg))
+    G.train()
+    return metrics

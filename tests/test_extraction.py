@@ -1,0 +1,134 @@
+import io
+
+import cv2
+import numpy as np
+import pytest
+from PIL import Image
+
+from pix2grasp.annotator.extraction import extract_pose
+from pix2grasp.annotator.routing import geometric_grasp, refine, route, translate_to_centroid
+from pix2grasp.datasets.geometry import angle_difference, params_to_corners
+from pix2grasp.datasets.objects import centroid, object_mask, object_shape
+from pix2grasp.generators.drawing import RectangleStyle, draw_rectangles
+
+
+def _table(h=240, w=320, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.clip(225 + rng.normal(0, 3, (h, w, 3)), 0, 255).astype(np.uint8)
+
+
+def _jpeg(img, q=75):
+    b = io.BytesIO()
+    Image.fromarray(img).save(b, "JPEG", quality=q)
+    return np.asarray(Image.open(b).convert("RGB"))
+
+
+def _round_trip(images, n, seed):
+    rng = np.random.default_rng(seed)
+    errors = []
+    for k in range(n):
+        img = images[k % len(images)]
+        H, W = img.shape[:2]
+        h, w = rng.uniform(10, 40), rng.uniform(20, 90)
+        m = max(h, w) / 2 + 5
+        p = [rng.uniform(m, W - m), rng.uniform(m, H - m), rng.uniform(-np.pi / 2, np.pi / 2), h, w]
+        t = int(rng.integers(1, 4))
+        g = draw_rectangles(img, params_to_corners(p), RectangleStyle(thickness=t))
+        mode = k % 3
+        if mode == 1:
+            g = cv2.blur(g, (3, 3))
+        elif mode == 2:
+            g = _jpeg(g)
+        e = extract_pose(g, original=img, thickness=t)
+        if not e.ok:
+            errors.append((np.inf, np.inf))
+            continue
+        errors.append((np.hypot(e.params[0] - p[0], e.params[1] - p[1]),
+                       np.degrees(angle_difference(e.params[2], p[2]))))
+    return np.array(errors)
+
+
+def test_extraction_round_trip_on_synthetic_tables():
+    e = _round_trip([_table(seed=s) for s in range(3)], 150, seed=1)
+    ok = (e[:, 0] <= 2) & (e[:, 1] <= 2)
+    assert ok.mean() >= 0.98
+    assert np.median(e[ok, 0]) < 0.5 and np.median(e[ok, 1]) < 0.5
+
+
+def test_extraction_round_trip_on_real_cornell(cornell_sample):
+    from pix2grasp.datasets import CornellDataset
+
+    images = [s.read_image() for s in CornellDataset(cornell_sample)]
+    e = _round_trip(images, 200, seed=2)
+    ok = (e[:, 0] <= 2) & (e[:, 1] <= 2)
+    assert ok.mean() >= 0.98
+
+
+def test_long_close_plates_are_not_split_across_the_middle():
+    img = _table()
+    p = [160, 120, 0.4, 70, 18]  # plates much longer than the opening
+    e = extract_pose(draw_rectangles(img, params_to_corners(p)), img)
+    assert e.ok and np.degrees(angle_difference(e.params[2], 0.4)) < 2
+    assert e.params[3] == pytest.approx(70, abs=2) and e.params[4] == pytest.approx(18, abs=2)
+
+
+def test_a_stray_speck_does_not_swing_the_pose():
+    img = _table()
+    p = [150, 110, -0.3, 20, 60]
+    g = draw_rectangles(img, params_to_corners(p))
+    g[20:23, 290:293] = (0, 255, 0)  # a green speck far away
+    e = extract_pose(g, img)
+    assert e.ok and np.hypot(e.params[0] - 150, e.params[1] - 110) < 2
+
+
+def test_failures_are_named():
+    img = _table()
+    assert extract_pose(img).status == "no_plate_pixels"
+    blob = img.copy()
+    cv2.circle(blob, (100, 100), 12, (0, 255, 0), -1)
+    cv2.circle(blob, (200, 100), 12, (0, 255, 0), -1)
+    assert extract_pose(blob).status in ("not_line_like", "no_opening_edge")
+    # Green that belongs to the input is not a plate.
+    green_object = img.copy()
+    green_object[100:140, 100:160] = (20, 200, 30)
+    assert extract_pose(green_object, original=green_object).status == "no_plate_pixels"
+    # A rectangle drawn away from the object is off the object.
+    mask = np.zeros(img.shape[:2], bool)
+    mask[10:40, 10:40] = True
+    g = draw_rectangles(img, params_to_corners([220, 180, 0, 20, 50]))
+    assert extract_pose(g, img, object_mask=mask).status == "off_object"
+
+
+def test_object_mask_centroid_and_routing():
+    img = _table()
+    cv2.rectangle(img, (100, 80), (180, 120), (180, 30, 40), -1)
+    cv2.circle(img, (20, 20), 6, (40, 40, 40), -1)  # clutter in the corner
+    mask = object_mask(img)
+    assert mask[100, 140] and not mask[20, 20]
+    c = centroid(mask)
+    assert c == pytest.approx([140.5, 100.5], abs=1.0)
+    shape = object_shape(mask)
+    assert route(shape) == ("regular", "solid")
+    ring = _table()
+    cv2.circle(ring, (160, 120), 50, (30, 30, 160), -1)
+    cv2.circle(ring, (160, 120), 30, (225, 225, 225), -1)
+    kind, why = route(object_shape(object_mask(ring)))
+    assert kind == "irregular" and "holes" in why
+    u_shape = _table()
+    cv2.rectangle(u_shape, (100, 60), (120, 180), (30, 30, 160), -1)
+    cv2.rectangle(u_shape, (200, 60), (220, 180), (30, 30, 160), -1)
+    cv2.rectangle(u_shape, (100, 160), (220, 180), (30, 30, 160), -1)
+    assert route(object_shape(object_mask(u_shape)))[0] == "irregular"
+
+
+def test_translation_refinement_and_baseline():
+    p = translate_to_centroid([10, 10, 0.3, 20, 40], [50, 60])
+    assert p[0, :2].tolist() == [50, 60] and p[0, 2] == pytest.approx(0.3)
+    assert refine(p, "fixed", h=15, w=33)[0, 3:].tolist() == [15, 33]
+    mask = np.zeros((100, 100), bool)
+    mask[40:60, 20:80] = True  # 60 wide, 20 tall
+    measured = refine([[50, 50, np.pi / 2, 10, 5]], "measured", mask=mask, clearance=5)
+    assert measured[0, 4] == pytest.approx(20 + 1 + 10, abs=1.5)
+    g = geometric_grasp(object_shape(mask), h=12)
+    assert np.degrees(angle_difference(g[2], np.pi / 2)) < 1  # opening across the minor axis
+    assert g[:2] == pytest.approx([50, 50], abs=0.6)

@@ -1,0 +1,109 @@
+import os
+import socket
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import torch
+
+from pix2grasp.datasets.problems import InputError
+from pix2grasp.generators.networks import count_parameters, define_D, define_G
+from pix2grasp.generators.training import TrainConfig, load_checkpoint, train
+
+
+def test_parameter_counts_equal_the_reference():
+    assert count_parameters(define_G(256, 64)) == 54_413_955
+    assert count_parameters(define_D(70, 64)) == 2_768_705
+    assert count_parameters(define_D(16, 64)) == 139_585
+    assert count_parameters(define_D(1, 64)) == 9_024
+
+
+def test_unet_shapes_and_dropout_blocks():
+    g = define_G(128, 8)
+    assert g(torch.zeros(2, 3, 128, 128)).shape == (2, 3, 128, 128)
+    drops = [m for m in g.modules() if isinstance(m, torch.nn.Dropout)]
+    assert len(drops) == 2  # 7 downsamplings for 128 px: num_downs - 5 blocks with dropout (3 for unet_256)
+    assert sum(isinstance(m, torch.nn.Dropout) for m in define_G(256, 8).modules()) == 3
+    layer = define_G(64, 4, input_nc=4, head="layer")
+    x = torch.rand(1, 4, 64, 64) * 2 - 1
+    assert layer(x).shape == (1, 3, 64, 64)
+
+
+def _cfg(**kw):
+    base = dict(steps=6, save_every=3, patch=16, ngf=4, ndf=4, batch_size=2, val_images=4, seed=3)
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def test_pairs_layout(tiny_pairs):
+    from PIL import Image
+
+    t = pq.read_table(tiny_pairs / "pairs.parquet").to_pylist()
+    assert {r["split"] for r in t} >= {"train", "val"}
+    ab = np.asarray(Image.open(tiny_pairs / t[0]["pair"]))
+    assert ab.shape == (64, 128, 3)  # A|B side by side, the reference "aligned" layout
+    # Object-wise: no object on both sides.
+    sides = {}
+    for r in t:
+        sides.setdefault(r["object_id"], set()).add(r["split"])
+    assert all(len(s) == 1 for s in sides.values())
+
+
+def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
+    straight = train(tiny_pairs, tmp_path / "a", _cfg(), device="cpu", progress=False)
+    train(tiny_pairs, tmp_path / "b", _cfg(), device="cpu", progress=False, stop_after=3)
+    resumed = train(tiny_pairs, tmp_path / "b", _cfg(), device="cpu", progress=False, resume=True)
+    assert resumed["step"] == straight["step"] == 6
+    for k in ("loss_d", "loss_g_gan", "loss_l1"):
+        assert resumed[k] == pytest.approx(straight[k], rel=1e-6, abs=1e-7)
+    a = load_checkpoint(tmp_path / "a" / "latest.pt")
+    b = load_checkpoint(tmp_path / "b" / "latest.pt")
+    for name, w in a["generator"].items():
+        assert torch.equal(w, b["generator"][name]), name
+    m = pq.read_table(tmp_path / "a" / "metrics.parquet").to_pandas()
+    assert list(m["step"]) == [3, 6] and np.isfinite(m["val_l1"]).all()
+    state = load_checkpoint(tmp_path / "a" / "best.pt")
+    for key in ("generator", "discriminator", "opt_g", "opt_d", "step", "config"):
+        assert key in state
+    assert state["config"]["median_h"] > 0 and state["config"]["style"]["thickness"] == 2
+
+
+def test_bad_checkpoints_are_refused(tmp_path):
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(InputError, match="not a readable checkpoint"):
+        load_checkpoint(tmp_path / "junk.pt")
+    torch.save({"something": 1}, tmp_path / "other.pt")
+    with pytest.raises(InputError, match="not a pix2grasp"):
+        load_checkpoint(tmp_path / "other.pt")
+    torch.save({"format": "pix2grasp-pix2pix", "version": 99}, tmp_path / "new.pt")
+    with pytest.raises(InputError, match="newer"):
+        load_checkpoint(tmp_path / "new.pt")
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _ddp_worker(rank, world, port, pairs, run):
+    os.environ.update({"RANK": str(rank), "WORLD_SIZE": str(world), "LOCAL_RANK": str(rank),
+                       "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port)})
+    torch.set_num_threads(1)
+    out = train(pairs, run, _cfg(steps=4, save_every=2), device="cpu", progress=False)
+    torch.save({"step": out["step"]}, os.path.join(run, f"rank{rank}.pt"))
+    torch.distributed.destroy_process_group()
+
+
+def test_two_process_ddp_on_cpu(tiny_pairs, tmp_path):
+    import torch.multiprocessing as mp
+
+    run = tmp_path / "ddp"
+    mp.spawn(_ddp_worker, args=(2, _free_port(), str(tiny_pairs), str(run)), nprocs=2, join=True)
+    assert (run / "latest.pt").is_file() and (run / "best.pt").is_file()
+    r0 = torch.load(run / "rank0.pt", weights_only=False)
+    r1 = torch.load(run / "rank1.pt", weights_only=False)
+    assert r0["step"] == r1["step"] == 4
+    state = load_checkpoint(run / "latest.pt")
+    assert state["step"] == 4
+    assert all(torch.isfinite(w).all() for w in state["generator"].values() if w.is_floating_point())
