@@ -279,6 +279,81 @@ def annotate(checkpoint, images, out, samples, route_mode, refine_mode, fallback
 
 
 @main.command()
+@click.argument("observations", type=click.Path(), required=False)
+@click.option("--intrinsics", type=click.Path(), default=None, help="Intrinsics JSON (fx, fy, cx, cy, width, height).")
+@click.option("--out", type=click.Path(), required=True, help="Where to write calib.json.")
+@click.option("--simulate", is_flag=True, help="Make 40 noisy observations of the 'anukul' set-up instead.")
+@click.option("--count", default=40, show_default=True, help="Simulated observations.")
+@click.option("--noise", default=0.001, show_default=True, help="RMS error of a simulated camera point, m.")
+@click.option("--table-height", default=None, type=float, help="Table top z in the robot frame, m.")
+@click.option("--seed", default=0, show_default=True)
+def calibrate(observations, intrinsics, out, simulate, count, noise, table_height, seed):
+    """Fit the camera-to-robot transform R_T_C from OBSERVATIONS.csv (or --simulate)."""
+    import json as json_
+
+    import numpy as np
+
+    from .calibration.camera import D435_640x480, Intrinsics, calibrate as calibrate_, read_observations
+    from .calibration.camera import simulate_observations, write_observations
+    from .datasets.cameras import camera_setup
+
+    try:
+        K = D435_640x480
+        if intrinsics:
+            from pathlib import Path
+
+            K = Intrinsics.from_dict(json_.loads(Path(intrinsics).read_text()), intrinsics)
+        truth = None
+        if simulate:
+            truth = camera_setup("anukul")
+            K = truth.intrinsics
+            p_cam, p_rob = simulate_observations(truth, count, noise, seed)
+            csv_path = str(out).rsplit(".", 1)[0] + "_observations.csv"
+            write_observations(csv_path, p_cam, p_rob)
+            click.echo(f"simulated {count} observations ({noise * 1000:.1f} mm noise) -> {csv_path}")
+            table_height = truth.table_height if table_height is None else table_height
+        elif observations:
+            p_cam, p_rob = read_observations(observations)
+        else:
+            raise click.UsageError("give OBSERVATIONS.csv or --simulate")
+        cal, rep = calibrate_(p_cam, p_rob, K, -0.20 if table_height is None else table_height)
+    except (InputError, ValueError) as err:
+        _fail(err)
+    cal.to_json(out)
+    click.echo(f"R_T_C from {rep['n']} pairs: RMS residual {rep['rms'] * 1000:.2f} mm, "
+               f"max {rep['max_residual'] * 1000:.2f} mm, outliers {rep['outliers'] or 'none'}")
+    if truth is not None:
+        T, Tt = cal.T_robot_camera, truth.T_world_camera
+        dR = T[:3, :3] @ Tt[:3, :3].T
+        ang = np.degrees(np.arccos(np.clip((np.trace(dR) - 1) / 2, -1, 1)))
+        click.echo(f"against the true camera pose: {np.linalg.norm(T[:3, 3] - Tt[:3, 3]) * 1000:.2f} mm, {ang:.3f} deg")
+    click.echo(f"wrote calibration -> {out}")
+
+
+@main.command()
+@click.argument("labels", type=click.Path())
+@click.argument("out", type=click.Path())
+@click.option("--calibration", "calibration_path", type=click.Path(), required=True, help="calib.json")
+@click.option("--depth", "depth_dir", type=click.Path(), default=None, help="Folder of <image_id>d.tiff depth.")
+@click.option("--replay", is_flag=True, help="Play every trajectory on the pybullet Baxter (collisions).")
+@click.option("--stroke", default=0.10, show_default=True, help="Gripper's widest opening, m.")
+def check(labels, out, calibration_path, depth_dir, replay, stroke):
+    """Check that the Baxter left arm can execute each label of LABELS; report into OUT."""
+    from .robot_check.report import check_labels
+
+    problems = Problems(echo=lambda line: click.echo(line, err=True))
+    try:
+        s = check_labels(labels, out, calibration_path, depth_dir, replay, stroke, problems=problems)
+    except (InputError, ValueError) as err:
+        _fail(err)
+    click.echo(f"{s['labels']} labels on {s['images']} images: {s['feasible']} feasible ({s['feasible_share']:.1%})")
+    click.echo("reasons: " + ", ".join(f"{k} {v}" for k, v in s["reasons"].items()))
+    click.echo(f"{s['labels_per_second']:.0f} labels/s (IK + resolved-rate{' + replay' if replay else ''})")
+    click.echo(f"wrote {s['table']}, {s['report']}, feasible labels -> {s['feasible_export']}")
+    click.echo(s["skipped"])
+
+
+@main.command()
 @click.argument("out", type=click.Path(), default="demo-out")
 def demo(out):
     """Run the whole pipeline on the built-in synthetic default (not built yet)."""

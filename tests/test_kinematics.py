@@ -113,3 +113,10 @@ def test_rrc_through_a_singularity_is_flagged_not_exploding():
     assert tr.singular[0]
     assert np.abs(tr.qdot).max() <= 4.0 + 1e-9  # the velocity limits hold
     assert np.isfinite(tr.q).all()
+
+
+def test_base_to_dh0_matches_pybullet():
+    from pix2grasp.robot_check import T_BASE_DH0
+
+    with BaxterSim() as sim:
+        np.testing.assert_allclose(sim.T_world_dh0, T_BASE_DH0, atol=1e-6)

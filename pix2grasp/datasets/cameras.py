@@ -1,8 +1,16 @@
-"""Pinhole cameras: intrinsics, poses, projection and deprojection, and their JSON files.
+"""Pinhole cameras: intrinsics, poses, projection and deprojection, their JSON files, and the named set-ups.
 
 Lives in ``datasets`` because the scene renderer (``generators``) and the
 calibration (``calibration``) both need it. Camera frames follow OpenCV:
 x right, y down, z forward (the viewing direction), metres.
+
+Set-ups (:func:`camera_setup`):
+
+* ``cornell`` - roughly top-down, 640x480, 0.5 m above a white table, so
+  objects are 60-200 px across as in Cornell;
+* ``anukul`` - the paper's: RealSense D435 intrinsics at 640x480, 0.50 m
+  above the table, pitched 45 deg down at a 40 cm x 40 cm workspace inside
+  the Baxter left arm's top-down reach; its world frame is Baxter's base frame.
 """
 
 from __future__ import annotations
@@ -16,7 +24,7 @@ import numpy as np
 from .files import write_text_atomic
 from .problems import InputError
 
-__all__ = ["Intrinsics", "D435_640x480", "CameraSetup", "look_at"]
+__all__ = ["Intrinsics", "D435_640x480", "CameraSetup", "look_at", "camera_setup", "CAMERAS", "WORKSPACE", "LABEL_LEVEL"]
 
 
 @dataclass(frozen=True)
@@ -183,3 +191,32 @@ class CameraSetup:
         with np.errstate(divide="ignore", invalid="ignore"):
             depth = (self.table_height - t[2]) / ray_world_z
         return np.where(depth > 0, depth, np.inf)
+
+
+CAMERAS = ("cornell", "anukul")
+#: Height (share of the object's height) at which image labels are drawn. Seen from above, the top
+#: frames the object as the camera sees it; seen at 45 deg, mid-height (where the jaws close)
+#: puts the rectangle on the object instead of above it.
+LABEL_LEVEL = {"cornell": 1.0, "anukul": 0.5}
+#: The anukul workspace in the Baxter base frame: centre (x, y) and side, m; table top z.
+WORKSPACE = {"centre": (0.65, 0.25), "side": 0.40, "table_height": -0.20}
+
+
+def camera_setup(name: str) -> CameraSetup:
+    """The camera of a named set-up (see the module notes): ``cornell`` or ``anukul``.
+
+    Raises
+    ------
+    ValueError
+        Unknown camera name.
+    """
+    if name == "cornell":
+        T = look_at([0.0, -0.03, 0.5], [0.0, 0.0, 0.0], up=[0.0, 1.0, 0.0])
+        return CameraSetup("cornell", Intrinsics(580.0, 580.0, 320.0, 240.0, 640, 480), T, 0.0, "table")
+    if name == "anukul":
+        cx, cy = WORKSPACE["centre"]
+        z = WORKSPACE["table_height"]
+        # 0.5 m above the table and 0.5 m out, so the optical axis meets the workspace centre at 45 deg.
+        T = look_at([cx + 0.5, cy, z + 0.5], [cx, cy, z], up=[0.0, 0.0, 1.0])
+        return CameraSetup("anukul", D435_640x480, T, z, "baxter_base")
+    raise ValueError(f"unknown camera {name!r}; choose from {', '.join(CAMERAS)}")

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..datasets.cameras import D435_640x480, CameraSetup, Intrinsics, look_at
+from ..datasets.cameras import CAMERAS, LABEL_LEVEL, WORKSPACE, CameraSetup, camera_setup
 from ..datasets.cornell import GraspSample, write_cornell_sample, write_object_ids
 from ..datasets.files import write_text_atomic
 from ..datasets.images import read_rgb, write_depth, write_rgb
@@ -37,35 +37,6 @@ from .grasps import BAXTER_GRIPPER, Gripper, grasps_from_mask
 from .scene_objects import CATEGORIES, build_object, draw_object, mesh_sources
 
 __all__ = ["CAMERAS", "camera_setup", "SceneRenderer", "generate_scenes", "image_name", "WORKSPACE"]
-
-CAMERAS = ("cornell", "anukul")
-#: Height (share of the object's height) at which image labels are drawn. Seen from above, the top
-#: frames the object as the camera sees it; seen at 45 deg, mid-height (where the jaws close)
-#: puts the rectangle on the object instead of above it.
-LABEL_LEVEL = {"cornell": 1.0, "anukul": 0.5}
-#: The anukul workspace in the Baxter base frame: centre (x, y) and side, m; table top z.
-WORKSPACE = {"centre": (0.65, 0.25), "side": 0.40, "table_height": -0.20}
-
-
-def camera_setup(name: str) -> CameraSetup:
-    """The camera of a named set-up (see the module notes).
-
-    Raises
-    ------
-    ValueError
-        Unknown camera name.
-    """
-    if name == "cornell":
-        T = look_at([0.0, -0.03, 0.5], [0.0, 0.0, 0.0], up=[0.0, 1.0, 0.0])
-        return CameraSetup("cornell", Intrinsics(580.0, 580.0, 320.0, 240.0, 640, 480), T, 0.0, "table")
-    if name == "anukul":
-        cx, cy = WORKSPACE["centre"]
-        z = WORKSPACE["table_height"]
-        # 0.5 m above the table and 0.5 m out, so the optical axis meets the workspace centre at 45 deg.
-        T = look_at([cx + 0.5, cy, z + 0.5], [cx, cy, z], up=[0.0, 0.0, 1.0])
-        return CameraSetup("anukul", D435_640x480, T, z, "baxter_base")
-    raise ValueError(f"unknown camera {name!r}; choose from {', '.join(CAMERAS)}")
-
 
 def image_name(index: int) -> tuple[str, str]:
     """Cornell naming: image 0 is ``01/pcd0100r.png``; folders of 100 as in Cornell."""

@@ -15,6 +15,7 @@ from .kinematics import (
     GRIPPER_TOOL_LENGTH,
     MOUNT_TO_DH0,
     NEUTRAL,
+    T_BASE_DH0,
     DHArm,
     forward_kinematics,
     jacobian,

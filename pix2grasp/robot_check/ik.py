@@ -206,7 +206,7 @@ def _seed_table(arm: DHArm, size: int = 20_000, seed: int = 12345):
     return _SEED_TABLES[key]
 
 
-def _limit_gradient(q, limits):
+def limit_gradient(q, limits):
     """Gradient of sum(((q - mid) / range)^2): pushes joints towards the middle of their range."""
     mid = limits.mean(axis=1)
     rng = limits[:, 1] - limits[:, 0]
@@ -240,7 +240,7 @@ def _solve(T, q, arm, max_iter, tol_pos, tol_rot, eps, max_step, null_gain, damp
         free = ~blocked[active]
         # Damping fades with the error so near-singular targets still converge fast at the end.
         fade = np.minimum(1.0, np.linalg.norm(G, axis=1) / damping_error)
-        g = null_gain * _limit_gradient(qa, arm.limits) * free
+        g = null_gain * limit_gradient(qa, arm.limits) * free
         dq, _ = dls_solve(J * free[:, None, :], G, fade, g)
         big = np.abs(dq).max(axis=1, keepdims=True)
         dq *= np.minimum(1.0, max_step / np.maximum(big, 1e-12))

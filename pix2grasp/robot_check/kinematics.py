@@ -30,6 +30,7 @@ __all__ = [
     "NEUTRAL",
     "GRIPPER_TOOL_LENGTH",
     "MOUNT_TO_DH0",
+    "T_BASE_DH0",
     "forward_kinematics",
     "joint_frames",
     "jacobian",
@@ -51,6 +52,21 @@ NEUTRAL = np.array([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0])
 GRIPPER_TOOL_LENGTH = 0.387225
 #: DH frame 0 in the URDF's ``left_arm_mount`` frame (a pure translation), metres.
 MOUNT_TO_DH0 = np.array([0.055695, 0.0, 0.281388])
+#: ``left_arm_mount`` in the URDF's ``base`` frame (joint ``left_torso_arm_mount``; ``base -> torso`` is the identity).
+BASE_TO_MOUNT_XYZ = np.array([0.024645, 0.219645, 0.118588])
+BASE_TO_MOUNT_YAW = 0.7854
+
+
+def _base_to_dh0() -> np.ndarray:
+    c, s = np.cos(BASE_TO_MOUNT_YAW), np.sin(BASE_TO_MOUNT_YAW)
+    T = np.eye(4)
+    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    T[:3, 3] = BASE_TO_MOUNT_XYZ + T[:3, :3] @ MOUNT_TO_DH0
+    return T
+
+
+#: DH frame 0 in the Baxter base frame (the robot frame of the calibration and the scenes), 4x4.
+T_BASE_DH0 = _base_to_dh0()
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,8 @@ and angular speed. At each control step ``dt`` the joint rates are
 
 with ``J*`` the damped pseudo-inverse shared with inverse kinematics
 (:func:`.ik.dls_solve`, the paper's eqs. 28-32) and ``e`` the pose error
-(closed-loop correction). Rates are scaled down together when one would
+(closed-loop correction); the redundant seventh degree of freedom moves
+joints away from their limits in the null space, as in the IK. Rates are scaled down together when one would
 pass its joint velocity limit, and joints are clamped at their position
 limits (flagged). The record is ``(t, theta, theta_dot)`` as in the paper's
 Tables 5 and 6.
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ik import check_poses, dls_solve, pose_error, rotation_log
+from .ik import check_poses, limit_gradient, dls_solve, pose_error, rotation_log
 from .kinematics import BAXTER_LEFT, DHArm, jacobian, joint_frames
 
 __all__ = ["Trajectory", "resolved_rate", "BAXTER_VELOCITY_LIMITS"]
@@ -102,6 +103,7 @@ def resolved_rate(
     velocity_limits=BAXTER_VELOCITY_LIMITS,
     manipulability_threshold: float = 2e-3,
     settle: float = 0.2,
+    null_gain: float = 1.0,
     arm: DHArm = BAXTER_LEFT,
 ) -> Trajectory:
     """Drive N arms from ``q0`` through ``via`` to ``T_goal`` by resolved-rate control.
@@ -127,6 +129,8 @@ def resolved_rate(
         Below this ``sqrt(det(J J^T))`` a trajectory is flagged singular.
     settle : float
         Extra time at the goal for the loop to settle, s.
+    null_gain : float
+        Gain of the null-space motion away from the joint limits, 1/s (0: minimum-norm rates only).
     arm : DHArm
 
     Returns
@@ -187,39 +191,47 @@ def resolved_rate(
     min_w = np.full(n, np.inf)
     hit_limit = np.zeros(n, dtype=bool)
     vel_limited = np.zeros(n, dtype=bool)
-    rows = np.arange(n)
+    end_time = duration + settle
     for k in range(steps + 1):
         tk = t[k]
-        # Desired pose and twist at tk for every trajectory: find its segment.
-        seg = np.minimum((tk >= seg_end).sum(axis=1), seg_T.shape[1] - 1)
-        t0 = np.where(seg > 0, seg_end[rows, np.maximum(seg - 1, 0)], 0.0)
-        Ts = seg_T[rows, seg]
+        # Only trajectories still running; finished ones hold their last configuration at rest.
+        a = np.flatnonzero(tk <= end_time + 1e-9)
+        if len(a) == 0:
+            q_rec[:, k:] = q[:, None]
+            break
+        # Desired pose and twist at tk: find each trajectory's segment.
+        seg = np.minimum((tk >= seg_end[a]).sum(axis=1), seg_T.shape[1] - 1)
+        t0 = np.where(seg > 0, seg_end[a, np.maximum(seg - 1, 0)], 0.0)
+        Ts = seg_T[a, seg]
         s, ds = _quintic((tk - t0) / Ts)
         ds = np.where(tk - t0 < Ts, ds / Ts, 0.0)
-        p0, dp, R0, w = seg_p0[rows, seg], seg_dp[rows, seg], seg_R0[rows, seg], seg_w[rows, seg]
-        T_des = np.zeros((n, 4, 4))
+        p0, dp, R0, w = seg_p0[a, seg], seg_dp[a, seg], seg_R0[a, seg], seg_w[a, seg]
+        T_des = np.zeros((len(a), 4, 4))
         T_des[:, :3, :3] = R0 @ _axis_angle_to_matrix(w * s[:, None])
         T_des[:, :3, 3] = p0 + dp * s[:, None]
         T_des[:, 3, 3] = 1.0
         twist = np.concatenate([dp * ds[:, None], np.einsum("nij,nj->ni", R0, w) * ds[:, None]], axis=1)
 
-        frames = joint_frames(q, arm)
+        qa = q[a]
+        frames = joint_frames(qa, arm)
         err = pose_error(T_des, frames[:, -1])
-        track = np.maximum(track, np.linalg.norm(err[:, :3], axis=1))
+        track[a] = np.maximum(track[a], np.linalg.norm(err[:, :3], axis=1))
         if k == steps:
             break
-        J = jacobian(q, arm, frames)
-        qdot, wm = dls_solve(J, twist + gain * err, w_threshold=manipulability_threshold)
-        min_w = np.minimum(min_w, wm)
+        J = jacobian(qa, arm, frames)
+        # Secondary task in the null space: keep joints away from their limits (no effect on the tool).
+        g = null_gain * limit_gradient(qa, arm.limits) if null_gain else None
+        qdot, wm = dls_solve(J, twist + gain * err, null_gradient=g, w_threshold=manipulability_threshold)
+        min_w[a] = np.minimum(min_w[a], wm)
         scale_v = np.max(np.abs(qdot) / vmax, axis=1)
         over = scale_v > 1.0
-        vel_limited |= over
+        vel_limited[a[over]] = True
         qdot[over] /= scale_v[over, None]
-        q_next = q + qdot * dt
+        q_next = qa + qdot * dt
         clamped = np.clip(q_next, lo, hi)
-        hit_limit |= np.any(clamped != q_next, axis=1)
-        qd_rec[:, k] = (clamped - q) / dt
-        q = clamped
+        hit_limit[a[np.any(clamped != q_next, axis=1)]] = True
+        qd_rec[a, k] = (clamped - qa) / dt
+        q[a] = clamped
         q_rec[:, k + 1] = q
     final = pose_error(T_goal, joint_frames(q, arm)[:, -1])
     return Trajectory(

@@ -131,6 +131,9 @@ class BaxterSim:
         self.mount_link = links["left_arm_mount"]
         links[p.getBodyInfo(self.robot, physicsClientId=self.client)[0].decode()] = -1
         self.links = links
+        # The moving left arm and its gripper: only their contacts with the table count.
+        self.arm_links = {j for name, j in links.items() if name.startswith(("left_", "l_gripper"))
+                          and name not in ("left_arm_mount",)}
         self._disable_known_contacts()
         self.table = None
         T0 = self.dh0_in_world()
@@ -208,7 +211,8 @@ class BaxterSim:
         p.performCollisionDetection(physicsClientId=self.client)
         table = False
         if self.table is not None:
-            table = len(p.getContactPoints(self.robot, self.table, physicsClientId=self.client)) > 0
+            hits = p.getContactPoints(self.robot, self.table, physicsClientId=self.client)
+            table = any(c[3] in self.arm_links for c in hits)
         own = [c for c in p.getContactPoints(self.robot, self.robot, physicsClientId=self.client) if c[8] < -1e-3]
         return table, len(own) > 0
 
