@@ -355,10 +355,33 @@ def check(labels, out, calibration_path, depth_dir, replay, stroke):
 
 @main.command()
 @click.argument("out", type=click.Path(), default="demo-out")
-def demo(out):
-    """Run the whole pipeline on the built-in synthetic default (not built yet)."""
-    click.echo("pix2grasp demo: not built yet (see the demo issue); the data layer is ready: "
-               "try `pix2grasp convert` and `pix2grasp evaluate`.")
+@click.option("--quick", is_flag=True, help="A smaller run (about 2 minutes).")
+@click.option("--checkpoint", type=click.Path(), default=None, help="Use this model instead of training one.")
+@click.option("--seed", default=0, show_default=True)
+def demo(out, quick, checkpoint, seed):
+    """Run the whole pipeline on the built-in synthetic default and write OUT/index.html."""
+    from .demo import DemoConfig, run_demo
+
+    cfg = DemoConfig.quick() if quick else DemoConfig()
+    cfg.seed = seed
+    try:
+        s = run_demo(out, cfg, checkpoint, echo=click.echo)
+    except (InputError, ValueError) as err:
+        _fail(err)
+    st = s["stages"]
+    ev = st["evaluate"]
+    click.echo("")
+    click.echo(f"accuracy on held-out objects: {ev['accuracy']:.1%} ({ev['correct']}/{ev['images']}), "
+               f"geometric baseline {ev['baseline_accuracy']:.1%}")
+    for cat, r in ev["by_category"].items():
+        b = ev["baseline_by_category"].get(cat, {}).get("accuracy", float("nan"))
+        click.echo(f"  {cat:10s} {r['accuracy']:6.1%} of {r['images']:3d} images   (baseline {b:.1%})")
+    click.echo(f"reject rate: {s['reject_rate']:.1%}")
+    chk = st["check"]
+    click.echo(f"feasible on the Baxter: {chk['feasible_share']:.1%} of {chk['labels']} labels "
+               f"({', '.join(f'{k} {v}' for k, v in chk['reasons'].items())})")
+    click.echo("time per stage: " + ", ".join(f"{k} {v['seconds']:.0f} s" for k, v in st.items()))
+    click.echo(f"wrote {out}/index.html")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,239 @@
+"""The whole pipeline on the built-in synthetic default, end to end, with one page that shows it.
+
+scenes (``anukul`` camera, all categories) -> pairs (object-wise split) ->
+a small Pix2Pix trained on the CPU -> ``annotate`` on the held-out objects
+-> ``evaluate`` against their ground truth (beside the geometric baseline)
+-> simulated calibration -> feasibility check on the Baxter -> ``index.html``.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["DemoConfig", "run_demo"]
+
+
+@dataclass
+class DemoConfig:
+    """Sizes of a demo run. ``quick()`` is the small one."""
+
+    scenes: int = 700
+    steps: int = 3000
+    save_every: int = 500
+    size: int = 128
+    crop_size: int = 160
+    ngf: int = 16
+    ndf: int = 16
+    batch_size: int = 4
+    workers: int = 2
+    seed: int = 0
+
+    @classmethod
+    def quick(cls) -> "DemoConfig":
+        return cls(scenes=120, steps=300, save_every=100)
+
+    @classmethod
+    def tiny(cls) -> "DemoConfig":
+        """For the end-to-end test: seconds, not minutes."""
+        return cls(scenes=16, steps=6, save_every=3, size=64, crop_size=160, ngf=4, ndf=4, batch_size=2, workers=1)
+
+
+def _link(src: Path, dst: Path) -> None:
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    if dst.exists():
+        return
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: bool = True, echo=print) -> dict:
+    """Run the pipeline and write ``OUT/index.html``.
+
+    Parameters
+    ----------
+    out : str or Path
+    config : DemoConfig, optional
+    checkpoint : str or Path, optional
+        A trained model: skips training.
+    echo : callable
+        Receives one line per finished stage.
+
+    Returns
+    -------
+    summary : dict
+        Per stage: its numbers and ``seconds``.
+    """
+    from .annotator.annotate import annotate, label_image
+    from .annotator.scoring import grasp_scores
+    from .calibration.camera import calibrate, simulate_observations
+    from .datasets.cameras import camera_setup
+    from .datasets.convert import evaluate
+    from .datasets.cornell import CornellDataset, write_cornell_sample
+    from .datasets.geometry import params_to_corners
+    from .datasets.problems import InputError, Problems
+    from .generators.pairs import make_pairs
+    from .generators.scenes import generate_scenes
+    from .generators.training import TrainConfig, train
+    from .robot_check.report import check_labels
+
+    cfg = config or DemoConfig()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    quiet = Problems(echo=None)
+    stages: dict = {}
+
+    def stage(name, fn):
+        t0 = time.perf_counter()
+        result = fn()
+        result["seconds"] = time.perf_counter() - t0
+        stages[name] = result
+        echo(f"[{name}] done in {result['seconds']:.0f} s")
+        return result
+
+    stage("scenes", lambda: generate_scenes(out / "scenes", cfg.scenes, seed=cfg.seed, camera="anukul",
+                                            workers=cfg.workers, preview=True, progress=progress))
+    pairs = stage("pairs", lambda: make_pairs(out / "scenes", out / "pairs", size=cfg.size, crop="object",
+                                              crop_size=cfg.crop_size, split="object", val_fraction=0.15,
+                                              test_fraction=0.15, seed=cfg.seed, problems=quiet,
+                                              progress=progress))
+    if checkpoint is None:
+        tcfg = TrainConfig(steps=cfg.steps, save_every=cfg.save_every, patch=70, ngf=cfg.ngf, ndf=cfg.ndf,
+                           batch_size=cfg.batch_size, head="layer", mask_channel=True, edge_weight=10.0,
+                           val_images=64, seed=cfg.seed)
+        stage("train", lambda: train(out / "pairs", out / "run", tcfg, device="auto", resume=True,
+                                     score_fn=grasp_scores, progress=progress))
+        checkpoint = out / "run" / "best.pt"
+    # Held-out objects: the test split's images, with their ground truth and depth.
+    import pyarrow.parquet as pq
+
+    rows = [r for r in pq.read_table(out / "pairs" / "pairs.parquet").to_pylist() if r["split"] == "test"]
+    test_ids = sorted({r["image_id"] for r in rows})
+    held = out / "heldout"
+    by_id = {s.image_id: s for s in CornellDataset(out / "scenes")}
+    for image_id in test_ids:
+        s = by_id[image_id]
+        name = Path(s.image).name
+        _link(s.image_path, held / name)
+        if s.depth:
+            _link(s.root / s.depth, held / f"{image_id}d.tiff")
+        write_cornell_sample(held, name, s.positives, s.negatives)
+    shutil.copy2(out / "scenes" / "objects.parquet", held / "objects.parquet")
+    ann = stage("annotate", lambda: annotate(checkpoint, held, out / "annotate", samples=1, overlays=True,
+                                             problems=quiet, progress=progress))
+
+    def _evaluate():
+        result, breakdown = evaluate(out / "annotate" / "annotations.parquet", held, problems=quiet)
+        base_dir = out / "baseline"
+        from .generators.inference import Pix2PixModel
+
+        model = Pix2PixModel(checkpoint, "cpu")
+        for image_id in test_ids:
+            s = by_id[image_id]
+            img = s.read_image()
+            labels = label_image(img, [], model.style, model.crop(img), median_h=model.config.median_h,
+                                 median_w=None, fallback="geometric")
+            if labels:
+                write_cornell_sample(base_dir, Path(s.image).name, params_to_corners(labels[0]["params"]))
+        base, base_break = evaluate(base_dir, held, problems=quiet)
+        return {"accuracy": result.accuracy, "images": result.images, "correct": result.n_correct,
+                "missing": result.missing, "by_category": breakdown.get("category", {}),
+                "baseline_accuracy": base.accuracy, "baseline_by_category": base_break.get("category", {})}
+
+    ev = stage("evaluate", _evaluate)
+
+    def _calibrate():
+        setup = camera_setup("anukul")
+        p_cam, p_rob = simulate_observations(setup, 40, 0.001, cfg.seed)
+        cal, rep = calibrate(p_cam, p_rob, setup.intrinsics, setup.table_height)
+        cal.to_json(out / "calib.json")
+        T, Tt = cal.T_robot_camera, setup.T_world_camera
+        dR = T[:3, :3] @ Tt[:3, :3].T
+        rep.update({"position_error": float(np.linalg.norm(T[:3, 3] - Tt[:3, 3])),
+                    "rotation_error_deg": float(np.degrees(np.arccos(np.clip((np.trace(dR) - 1) / 2, -1, 1))))})
+        return rep
+
+    stage("calibrate", _calibrate)
+    def _check():
+        try:
+            return check_labels(out / "annotate" / "annotations.parquet", out / "check", out / "calib.json",
+                                depth_dir=held, problems=quiet, progress=progress)
+        except InputError as err:  # a model that labelled nothing leaves nothing to check
+            return {"labels": 0, "images": 0, "feasible": 0, "feasible_share": 0.0, "reasons": {}, "note": str(err)}
+
+    stage("check", _check)
+    summary = {"stages": stages, "reject_rate": ann["rejected"] / max(ann["images"], 1),
+               "checkpoint": str(checkpoint), "pairs": pairs["pairs"]}
+    _write_index(out, summary)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    return summary
+
+
+def _metrics_plot(out: Path) -> str:
+    path = out / "run" / "metrics.parquet"
+    if not path.is_file():
+        return ""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pyarrow.parquet as pq
+
+    m = pq.read_table(path).to_pandas()
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3))
+    ax[0].plot(m["step"], m["val_l1"], "o-")
+    ax[0].set_title("validation L1")
+    for k in ("accuracy", "accuracy_translated", "baseline_accuracy"):
+        if k in m:
+            ax[1].plot(m["step"], m[k], "o-", label=k)
+    ax[1].set_title("validation grasp accuracy (held-out objects)")
+    ax[1].set_ylim(0, 1)
+    ax[1].legend(fontsize=8)
+    for a in ax:
+        a.set_xlabel("step")
+    fig.tight_layout()
+    fig.savefig(out / "training.png", dpi=100)
+    plt.close(fig)
+    return '<img src="training.png">'
+
+
+def _write_index(out: Path, summary: dict) -> None:
+    s = summary["stages"]
+    ev = s["evaluate"]
+    rows = "".join(f"<tr><td>{html.escape(k)}</td><td>{v['images']}</td><td>{v['accuracy']:.1%}</td>"
+                   f"<td>{ev['baseline_by_category'].get(k, {}).get('accuracy', float('nan')):.1%}</td></tr>"
+                   for k, v in ev["by_category"].items())
+    times = "".join(f"<tr><td>{k}</td><td>{v['seconds']:.0f} s</td></tr>" for k, v in s.items())
+    chk = s["check"]
+    cal = s["calibrate"]
+    page = f"""<!doctype html><meta charset="utf-8"><title>pix2grasp demo</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:auto}}table{{border-collapse:collapse}}
+td,th{{border:1px solid #ccc;padding:3px 8px}}</style>
+<h1>pix2grasp demo</h1>
+<p>Synthetic scenes (anukul camera) &rarr; Pix2Pix pairs &rarr; training on the CPU &rarr; annotation of held-out
+objects &rarr; rectangle metric &rarr; simulated calibration &rarr; feasibility on the Baxter left arm.</p>
+<h2>1. Scenes</h2><p>{s['scenes']['images']} images ({', '.join(f'{k} {v}' for k, v in s['scenes']['categories'].items())}).
+<a href="scenes/preview.png">Contact sheet</a></p><img src="scenes/preview.png" width="640">
+<h2>2. Training</h2><p>Pairs: {', '.join(f'{k} {v}' for k, v in summary['pairs'].items() if v)}.
+Checkpoint: {html.escape(summary['checkpoint'])}</p>{_metrics_plot(out)}
+<h2>3. Annotation of held-out objects</h2><p>{s['annotate']['images']} images, {s['annotate']['labelled']} labelled,
+reject rate {summary['reject_rate']:.1%}. <a href="annotate/index.html">Review sheet</a></p>
+<h2>4. Accuracy (rectangle metric: IoU &gt; 0.25, angle &lt; 30&deg;)</h2>
+<p>pix2grasp <b>{ev['accuracy']:.1%}</b> vs geometric baseline {ev['baseline_accuracy']:.1%} on {ev['images']} images.</p>
+<table><tr><th>category</th><th>images</th><th>pix2grasp</th><th>baseline</th></tr>{rows}</table>
+<h2>5. Calibration</h2><p>40 simulated observations, 1 mm noise: RMS {cal['rms'] * 1000:.2f} mm; camera pose error
+{cal['position_error'] * 1000:.2f} mm, {cal['rotation_error_deg']:.3f}&deg;. <a href="calib.json">calib.json</a></p>
+<h2>6. Feasibility on the Baxter</h2><p>{chk['feasible']}/{chk['labels']} labels feasible ({chk['feasible_share']:.1%}):
+{', '.join(f'{k} {v}' for k, v in chk['reasons'].items())}. <a href="check/report.html">Feasibility report</a></p>
+<h2>Time per stage</h2><table>{times}</table>
+"""
+    (out / "index.html").write_text(page)

@@ -1,0 +1,38 @@
+import json
+
+from click.testing import CliRunner
+
+from pix2grasp.demo import DemoConfig, run_demo
+
+
+def test_the_whole_pipeline_end_to_end(tmp_path):
+    lines = []
+    s = run_demo(tmp_path / "demo", DemoConfig.tiny(), progress=False, echo=lines.append)
+    st = s["stages"]
+    assert st["scenes"]["images"] == 16
+    assert st["train"]["step"] == 6
+    assert st["annotate"]["images"] >= 1
+    assert 0.0 <= st["evaluate"]["accuracy"] <= 1.0 and 0.0 <= st["evaluate"]["baseline_accuracy"] <= 1.0
+    assert st["calibrate"]["position_error"] < 0.005
+    assert st["check"]["labels"] >= 0
+    index = (tmp_path / "demo" / "index.html").read_text()
+    for link in ("scenes/preview.png", "annotate/index.html", "check/report.html", "training.png"):
+        assert link in index
+    assert json.loads((tmp_path / "demo" / "summary.json").read_text())["stages"]["scenes"]["images"] == 16
+    assert any(line.startswith("[check]") for line in lines)
+
+
+def test_demo_command_reuses_a_checkpoint(tmp_path):
+    run_demo(tmp_path / "first", DemoConfig.tiny(), progress=False, echo=lambda _: None)
+    from pix2grasp import demo as demo_module
+
+    original = demo_module.DemoConfig.quick
+    demo_module.DemoConfig.quick = classmethod(lambda cls: DemoConfig.tiny())
+    try:
+        r = CliRunner().invoke(__import__("pix2grasp.cli", fromlist=["main"]).main,
+                               ["demo", str(tmp_path / "again"), "--quick", "--checkpoint",
+                                str(tmp_path / "first" / "run" / "best.pt")])
+    finally:
+        demo_module.DemoConfig.quick = original
+    assert r.exit_code == 0, r.output
+    assert "accuracy on held-out objects" in r.output and "feasible on the Baxter" in r.output
