@@ -237,17 +237,7 @@ def annotate(checkpoint, images, out, samples: int = 1, route_mode: str = "auto"
     t0 = time.perf_counter()
     bar = tqdm(total=len(todo), desc="annotate", unit="img", disable=not progress)
     for start in range(0, len(todo), batch_size):
-        batch, imgs, crops = [], [], []
-        for f in todo[start : start + batch_size]:
-            try:
-                img = read_rgb(f)
-            except InputError as err:
-                problems.add_error(err, kind="unreadable images")
-                continue
-            batch.append(f)
-            imgs.append(img)
-            crops.append(model.crop(img))
-        inputs = [c.apply(im) for c, im in zip(crops, imgs)]
+        batch, imgs, crops, inputs = model.read_batch(todo[start : start + batch_size], problems)
         gens = [model.generate(inputs, stochastic=samples > 1, seed=seed + k) for k in range(samples)] if inputs \
             else []
         for j, (f, img, crop) in enumerate(zip(batch, imgs, crops)):

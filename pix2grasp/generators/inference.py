@@ -88,6 +88,28 @@ class Pix2PixModel:
         t = torch.from_numpy(np.stack(arrs)).permute(0, 3, 1, 2).float() / 127.5 - 1
         return t.to(self.device)
 
+    def read_batch(self, files, problems: Problems):
+        """Read images and crop them as the model expects; unreadable files are reported and left out.
+
+        Returns
+        -------
+        files, images, crops, inputs : lists of equal length
+            The readable files, their images, their crops and the cropped inputs.
+        """
+        kept, images, crops, inputs = [], [], [], []
+        for f in files:
+            try:
+                img = read_rgb(f)
+            except InputError as err:
+                problems.add_error(err, kind="unreadable images")
+                continue
+            c = self.crop(img)
+            kept.append(f)
+            images.append(img)
+            crops.append(c)
+            inputs.append(c.apply(img))
+        return kept, images, crops, inputs
+
     @torch.no_grad()
     def generate(self, crops_a: list[np.ndarray], stochastic: bool = False, seed: int = 0) -> np.ndarray:
         """Generated crops (N, S, S, 3) uint8 for input crops (each (S, S, 3) uint8)."""
@@ -128,17 +150,7 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
     n_samples = samples if stochastic else 1
     bar = tqdm(total=len(files), desc="generate", unit="img", disable=not progress)
     for start in range(0, len(files), batch_size):
-        batch, crops, inputs = [], [], []
-        for f in files[start : start + batch_size]:
-            try:
-                img = read_rgb(f)
-            except InputError as err:
-                problems.add_error(err, kind="unreadable images")
-                continue
-            c = model.crop(img)
-            batch.append(f)
-            crops.append(c)
-            inputs.append(c.apply(img))
+        batch, _, crops, inputs = model.read_batch(files[start : start + batch_size], problems)
         for k in range(n_samples):
             fakes = model.generate(inputs, stochastic, seed + k) if inputs else []
             for f, c, a, fake in zip(batch, crops, inputs, fakes):

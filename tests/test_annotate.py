@@ -1,0 +1,86 @@
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from click.testing import CliRunner
+
+from pix2grasp.annotator.annotate import annotate, cluster_candidates, extract_folder, label_image
+from pix2grasp.cli import main
+from pix2grasp.datasets import CornellDataset, read_cornell_rectangles
+from pix2grasp.datasets.crop import SquareCrop
+from pix2grasp.datasets.geometry import params_to_corners
+from pix2grasp.datasets.images import write_rgb
+from pix2grasp.generators.drawing import RectangleStyle, draw_rectangles
+from pix2grasp.generators.training import TrainConfig, train
+
+
+@pytest.fixture(scope="module")
+def tiny_model(tiny_pairs, tmp_path_factory):
+    run = tmp_path_factory.mktemp("run")
+    train(tiny_pairs, run, TrainConfig(steps=2, save_every=2, patch=16, ngf=4, ndf=4, batch_size=2, val_images=2),
+          device="cpu", progress=False)
+    return run / "best.pt"
+
+
+def test_extract_command_reads_drawn_rectangles(tiny_scenes, tmp_path):
+    samples = list(CornellDataset(tiny_scenes))[:4]
+    drawn, plain = tmp_path / "drawn", tmp_path / "plain"
+    for s in samples:
+        img = s.read_image()
+        write_rgb(plain / f"{s.image_id}r.png", img)
+        write_rgb(drawn / f"{s.image_id}r.png", draw_rectangles(img, s.positives[:1]))
+    r = CliRunner().invoke(main, ["extract", str(drawn), str(tmp_path / "out"), "--inputs", str(plain)])
+    assert r.exit_code == 0, r.output
+    for s in samples:
+        got = read_cornell_rectangles(tmp_path / "out" / f"{s.image_id}cpos.txt")
+        assert np.abs(got.mean(axis=1) - s.positives[0].mean(axis=0)).max() < 2.0
+    t = pq.read_table(tmp_path / "out" / "poses.parquet")
+    assert t.num_rows == 4 and set(t.column("status").to_pylist()) == {"ok"}
+
+
+def test_annotate_is_resumable_shardable_and_names_failures(tiny_model, tiny_scenes, tmp_path):
+    images = tmp_path / "images"
+    for s in list(CornellDataset(tiny_scenes))[:4]:
+        write_rgb(images / f"{s.image_id}r.png", s.read_image())
+    (images / "notes.png").write_text("not an image")
+    out = tmp_path / "out"
+    first = annotate(tiny_model, images, out, shard=(0, 2), fallback="geometric", overlays=True, progress=False)
+    # Shard 0/2 of the sorted files: notes.png (unreadable, named and skipped), pcd0101, pcd0103.
+    assert first["images"] == 2 and "1 unreadable images" in first["skipped"]
+    both = annotate(tiny_model, images, out, shard=(1, 2), fallback="geometric", progress=False)
+    again = annotate(tiny_model, images, out, shard=(0, 2), fallback="geometric", progress=False)
+    assert again["resumed"] == first["images"]
+    t = pq.read_table(out / "annotations.parquet").to_pylist()
+    assert {r["status"] for r in t} <= {"ok", "no_plate_pixels", "one_cluster", "not_line_like",
+                                         "plates_not_parallel", "no_opening_edge", "off_object"}
+    ok = [r for r in t if r["status"] == "ok"]
+    assert all(r["source"] in ("pix2pix", "geometric") for r in ok)
+    assert (out / "index.html").is_file()
+    assert both["images"] == 2
+
+
+def test_generate_command(tiny_model, tiny_scenes, tmp_path):
+    r = CliRunner().invoke(main, ["generate", str(tiny_model), str(tiny_scenes / "01"), str(tmp_path / "g"),
+                                  "--stochastic", "--samples", "2"])
+    assert r.exit_code == 0, r.output
+    t = pq.read_table(tmp_path / "g" / "generated.parquet")
+    assert t.num_rows == 16 and set(t.column("sample").to_pylist()) == {0, 1}
+
+
+def test_label_image_clusters_samples_and_maps_back():
+    img = np.full((240, 320, 3), 226, np.uint8)
+    img[100:140, 120:200] = (150, 30, 40)
+    crop = SquareCrop.centred((160, 120), 200, 128)
+    style = RectangleStyle()
+    a = crop.apply(img)
+    rect = crop.to_crop(params_to_corners([160, 120, np.pi / 2, 14, 56]))
+    samples = [draw_rectangles(a, rect, style), draw_rectangles(a, rect + 1.0, style), a]
+    labels = label_image(img, samples, style, crop, median_h=10, median_w=40)
+    ok = [x for x in labels if x["status"] == "ok"]
+    assert len(ok) == 1 and ok[0]["support"] == 2
+    assert ok[0]["route"] == "translate"
+    assert ok[0]["params"][:2] == pytest.approx([160.5, 120.5], abs=1.5)
+    assert ok[0]["params"][3] == pytest.approx(10 * 200 / 128)  # the checkpoint's median, in image pixels
+    assert [x["status"] for x in labels if x["status"] != "ok"] == ["no_plate_pixels"]
+    clusters = cluster_candidates(np.array([[0, 0, 0, 1, 1], [1, 0, 0.1, 1, 1], [50, 50, 1, 1, 1.0]]),
+                                  np.array([0.9, 0.8, 0.7]), distance=5)
+    assert [c[1] for c in clusters] == [2, 1]
