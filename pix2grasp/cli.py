@@ -172,23 +172,25 @@ def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fr
 @click.option("--mask-channel/--no-mask-channel", default=True, show_default=True,
               help="Feed the object mask as a fourth input channel.")
 @click.option("--edge-weight", default=10.0, show_default=True, help="Extra L1 weight on the rectangle's pixels.")
-@click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1.")
+@click.option("--best-of", default=6, show_default=True,
+              help="L1 against the nearest of up to K positives of the image (0: the pair's own only).")
+@click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1, one target.")
 @click.option("--device", default="auto", show_default=True)
 @click.option("--amp", is_flag=True, help="Mixed precision on CUDA.")
 @click.option("--resume", is_flag=True, help="Continue RUN/latest.pt exactly.")
 @click.option("--seed", default=0, show_default=True)
 def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, gan_mode, head, mask_channel,
-          edge_weight, paper, device, amp, resume, seed):
+          edge_weight, best_of, paper, device, amp, resume, seed):
     """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt)."""
     from .annotator.scoring import grasp_scores
     from .generators.training import TrainConfig
     from .generators.training import train as train_
 
     if paper:
-        head, mask_channel, edge_weight = "image", False, 0.0
+        head, mask_channel, edge_weight, best_of = "image", False, 0.0, 0
     cfg = TrainConfig(steps=steps, save_every=save_every, patch=int(patch), ngf=ngf, ndf=ndf, batch_size=batch_size,
                       lr=lr, gan_mode=gan_mode, head=head, mask_channel=mask_channel, edge_weight=edge_weight,
-                      amp=amp, seed=seed)
+                      best_of=best_of, amp=amp, seed=seed)
     try:
         s = train_(pairs_dir, run, cfg, device=device, resume=resume, score_fn=grasp_scores)
     except (InputError, ValueError) as err:

@@ -109,7 +109,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     if checkpoint is None:
         tcfg = TrainConfig(steps=cfg.steps, save_every=cfg.save_every, patch=70, ngf=cfg.ngf, ndf=cfg.ndf,
                            batch_size=cfg.batch_size, head="layer", mask_channel=True, edge_weight=10.0,
-                           val_images=64, seed=cfg.seed)
+                           best_of=6, val_images=64, seed=cfg.seed)
         stage("train", lambda: train(out / "pairs", out / "run", tcfg, device="auto", resume=True,
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"
@@ -192,7 +192,7 @@ def _metrics_plot(out: Path) -> str:
     fig, ax = plt.subplots(1, 2, figsize=(9, 3))
     ax[0].plot(m["step"], m["val_l1"], "o-")
     ax[0].set_title("validation L1")
-    for k in ("accuracy", "accuracy_translated", "baseline_accuracy"):
+    for k in ("accuracy", "accuracy_refined", "accuracy_raw", "baseline_accuracy"):
         if k in m:
             ax[1].plot(m["step"], m[k], "o-", label=k)
     ax[1].set_title("validation grasp accuracy (held-out objects)")

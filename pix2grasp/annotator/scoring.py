@@ -4,10 +4,13 @@ For each validation image the generated crop's rectangle is extracted,
 mapped back to the source image's pixels and scored with the rectangle
 metric against every ground-truth positive of that image, three ways:
 
-* ``accuracy`` - the extracted rectangle as drawn (a rejected extraction counts wrong);
-* ``accuracy_translated`` - routed automatically and, for regular objects,
-  moved to the object's centroid (the paper's Pose Translation), which
-  separates the angle the generator got right from its position;
+* ``accuracy_raw`` - the extracted rectangle as drawn (a rejected extraction counts wrong);
+* ``accuracy_refined`` - its h and w set to the training medians, its
+  position and angle the generator's own;
+* ``accuracy`` - what ``annotate`` writes: routed automatically, moved to the
+  object's centroid when regular (the paper's Pose Translation), refined;
+  with ``accuracy_refined`` it separates the angle the generator got right
+  from its placement;
 * ``baseline_accuracy`` - the geometric baseline (centroid, opening across
   the minor axis, the training median plate size), the floor to beat.
 """
@@ -21,7 +24,7 @@ from ..datasets.geometry import params_to_corners
 from ..datasets.metric import evaluate_rectangles
 from ..datasets.objects import object_shape
 from .extraction import extract_pose
-from .routing import geometric_grasp, route, translate_to_centroid
+from .routing import geometric_grasp, refine, route, translate_to_centroid
 
 __all__ = ["grasp_scores"]
 
@@ -42,10 +45,10 @@ def grasp_scores(fake: np.ndarray, val, index, cfg) -> dict:
     Returns
     -------
     dict
-        ``accuracy``, ``accuracy_translated``, ``baseline_accuracy``, ``reject_rate``, ``images``.
+        ``accuracy``, ``accuracy_raw``, ``accuracy_refined``, ``baseline_accuracy``, ``reject_rate``, ``images``.
     """
     style = cfg.style
-    preds = {"raw": [], "translated": [], "baseline": []}
+    preds = {"raw": [], "refined": [], "pipeline": [], "baseline": []}
     gt, gt_ids = [], []
     rejected = 0
     for k, i in enumerate(index):
@@ -62,9 +65,11 @@ def grasp_scores(fake: np.ndarray, val, index, cfg) -> dict:
         if e.ok:
             params = e.params[None]
             preds["raw"].append((image_id, crop.to_source(params_to_corners(params))))
+            sized = refine(params, "fixed", h=cfg.median_h, w=cfg.median_w)
+            preds["refined"].append((image_id, crop.to_source(params_to_corners(sized))))
             if shape is not None and route(shape)[0] == "regular":
-                params = translate_to_centroid(params, shape.centroid)
-            preds["translated"].append((image_id, crop.to_source(params_to_corners(params))))
+                sized = translate_to_centroid(sized, shape.centroid)
+            preds["pipeline"].append((image_id, crop.to_source(params_to_corners(sized))))
         else:
             rejected += 1
         if shape is not None:
@@ -72,7 +77,8 @@ def grasp_scores(fake: np.ndarray, val, index, cfg) -> dict:
             preds["baseline"].append((image_id, crop.to_source(params_to_corners(base))))
     gt = np.concatenate(gt) if gt else np.zeros((0, 4, 2))
     out = {"images": len(index), "reject_rate": rejected / max(len(index), 1)}
-    for key, name in (("raw", "accuracy"), ("translated", "accuracy_translated"), ("baseline", "baseline_accuracy")):
+    for key, name in (("raw", "accuracy_raw"), ("refined", "accuracy_refined"), ("pipeline", "accuracy"),
+                      ("baseline", "baseline_accuracy")):
         p = preds[key]
         if p:
             corners = np.concatenate([c for _, c in p])

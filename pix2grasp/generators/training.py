@@ -56,7 +56,8 @@ class TrainConfig:
     from the pairs; the rest are training choices. ``head``: ``image`` (the
     paper's U-Net output) or ``layer`` (paint only the rectangle layer);
     ``mask_channel``: the object mask as a fourth input channel;
-    ``edge_weight``: extra L1 weight on the rectangle's pixels.
+    ``edge_weight``: extra L1 weight on the rectangle's pixels; ``best_of`` = K > 0: the L1
+    loss is taken against the nearest of up to K positives of the image, not one fixed target.
     """
 
     steps: int = 100_000
@@ -74,6 +75,7 @@ class TrainConfig:
     head: str = "image"
     mask_channel: bool = False
     edge_weight: float = 0.0
+    best_of: int = 0
     label_smoothing: float = 0.0
     jitter: float = 30 / 256
     flip: bool = True
@@ -130,20 +132,36 @@ class PairData:
             self.A[i] = ab[:, :size]
             self.mask[i] = read_rgb(self.root / "masks" / r["pair"])[..., 0]
         self.corners = np.array([r["corners"] for r in rows], dtype=np.float64).reshape(n, 4, 2)
-        self.all_rows = table
+        # Every positive of each pair's image, in crop pixels: the targets of the best-of loss.
+        self.positives = []
+        for r in rows:
+            f = size / r["crop_size"]
+            g = np.asarray(r["gt_corners"], dtype=np.float64).reshape(-1, 4, 2)
+            self.positives.append(affine(g, [[f, 0, -r["crop_x0"] * f], [0, f, -r["crop_y0"] * f]]))
 
     def __len__(self) -> int:
         return len(self.rows)
 
     def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
-              mask_channel: bool):
-        """Augmented (A, B) tensors in [-1, 1], shapes (N, C, S, S): jitter-crop and flip, then draw B."""
+              mask_channel: bool, alternatives: int = 0):
+        """Augmented tensors in [-1, 1]: jitter-crop and flip A and the rectangles, then draw B.
+
+        Returns
+        -------
+        a : (N, C, S, S)
+        b : (N, 3, S, S)
+            A with the pair's rectangle.
+        b_all : (N, K, 3, S, S), only when ``alternatives`` = K > 0
+            A with each of up to K positives of the pair's image (the pair's own first,
+            repeated to fill), for the best-of L1 loss.
+        """
         s = self.size
         load = int(round(s * (1 + jitter)))
-        a_out, b_out = [], []
+        a_out, b_out, all_out = [], [], []
         for i in index:
             a, m = self.A[i], self.mask[i]
             c = self.corners[i : i + 1]
+            others = self.positives[i][:alternatives]
             if load > s:
                 a = cv2.resize(a, (load, load), interpolation=cv2.INTER_LINEAR)
                 m = cv2.resize(m, (load, load), interpolation=cv2.INTER_NEAREST)
@@ -151,15 +169,22 @@ class PairData:
                 a, m = a[oy : oy + s, ox : ox + s], m[oy : oy + s, ox : ox + s]
                 f = load / s
                 c = affine(c, [[f, 0, -ox], [0, f, -oy]])
+                others = affine(others, [[f, 0, -ox], [0, f, -oy]]) if len(others) else others
             if flip and rng.random() < 0.5:
                 a, m = a[:, ::-1], m[:, ::-1]
                 c = affine(c, [[-1, 0, s], [0, 1, 0]])
+                others = affine(others, [[-1, 0, s], [0, 1, 0]]) if len(others) else others
             b = draw_rectangles(a, c, style)
+            if alternatives:
+                targets = [b] + [draw_rectangles(a, o[None], style) for o in others]
+                all_out.append(np.stack((targets * alternatives)[:alternatives]))
             if mask_channel:
                 a = np.concatenate([a, m[..., None]], axis=2)
             a_out.append(np.ascontiguousarray(a))
             b_out.append(b)
-        to_t = lambda x: torch.from_numpy(np.stack(x)).permute(0, 3, 1, 2).float() / 127.5 - 1  # noqa: E731
+        to_t = lambda x: torch.from_numpy(np.stack(x)).float().movedim(-1, -3) / 127.5 - 1  # noqa: E731
+        if alternatives:
+            return to_t(a_out), to_t(b_out), to_t(all_out)
         return to_t(a_out), to_t(b_out)
 
     def inputs(self, index, mask_channel: bool) -> torch.Tensor:
@@ -340,8 +365,9 @@ def train(
     while step < target:
         rng = np.random.default_rng([cfg.seed, step, rank])
         index = rng.integers(0, len(data), cfg.batch_size)
-        a, b = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel)
-        a, b = a.to(dev), b.to(dev)
+        batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of)
+        a, b = batch[0].to(dev), batch[1].to(dev)
+        b_all = batch[2].to(dev) if cfg.best_of else None
         if dev.type == "cuda":
             a, b = a.contiguous(memory_format=torch.channels_last), b.contiguous(memory_format=torch.channels_last)
         G.train()
@@ -362,8 +388,18 @@ def train(
         with torch.autocast(dev.type, enabled=use_amp):
             pred = D(torch.cat([a, fake], 1))
             loss_gan = gan(pred, torch.ones_like(pred))
-            w = 1.0 + cfg.edge_weight * _edge_weights(b, a) if cfg.edge_weight else 1.0
-            loss_l1 = (l1(fake.float(), b.float()) * w).mean()
+            if b_all is None:
+                w = 1.0 + cfg.edge_weight * _edge_weights(b, a) if cfg.edge_weight else 1.0
+                loss_l1 = (l1(fake.float(), b.float()) * w).mean()
+            else:
+                # Best-of: L1 to the nearest of the image's positives, so the generator commits to one
+                # grasp instead of averaging all of them into a smear.
+                k = b_all.shape[1]
+                aa = a.unsqueeze(1).expand(-1, k, -1, -1, -1).flatten(0, 1)
+                bb = b_all.flatten(0, 1)
+                w = 1.0 + cfg.edge_weight * _edge_weights(bb, aa) if cfg.edge_weight else 1.0
+                per = (l1(fake.float().unsqueeze(1).expand_as(b_all).flatten(0, 1), bb.float()) * w)
+                loss_l1 = per.mean(dim=(1, 2, 3)).view(-1, k).min(dim=1).values.mean()
             loss_g = loss_gan + cfg.lambda_l1 * loss_l1
         scaler.scale(loss_g).backward()
         scaler.step(opt_g)
