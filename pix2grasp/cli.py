@@ -373,12 +373,15 @@ def demo(out, quick, checkpoint, seed):
     st = s["stages"]
     ev = st["evaluate"]
     click.echo("")
-    click.echo(f"accuracy on held-out objects: {ev['accuracy']:.1%} ({ev['correct']}/{ev['images']}), "
+    click.echo(f"accuracy on held-out objects: {ev['accuracy']:.1%} ({ev['correct']}/{ev['images']}) with the geometric "
+               f"fallback for rejects; Pix2Pix alone {ev['pix2pix_accuracy']:.1%}; "
                f"geometric baseline {ev['baseline_accuracy']:.1%}")
     for cat, r in ev["by_category"].items():
+        a = ev["pix2pix_by_category"].get(cat, {}).get("accuracy", 0.0)
         b = ev["baseline_by_category"].get(cat, {}).get("accuracy", float("nan"))
-        click.echo(f"  {cat:10s} {r['accuracy']:6.1%} of {r['images']:3d} images   (baseline {b:.1%})")
-    click.echo(f"reject rate: {s['reject_rate']:.1%}")
+        click.echo(f"  {cat:10s} {r['accuracy']:6.1%} of {r['images']:3d} images   (Pix2Pix alone {a:.1%}, "
+                   f"baseline {b:.1%})")
+    click.echo(f"reject rate (generated rectangle rejected): {s['reject_rate']:.1%}")
     chk = st["check"]
     click.echo(f"feasible on the Baxter: {chk['feasible_share']:.1%} of {chk['labels']} labels "
                f"({', '.join(f'{k} {v}' for k, v in chk['reasons'].items())})")

@@ -26,7 +26,7 @@ class DemoConfig:
     """Sizes of a demo run. ``quick()`` is the small one."""
 
     scenes: int = 700
-    steps: int = 3000
+    steps: int = 5000
     save_every: int = 500
     size: int = 128
     crop_size: int = 160
@@ -129,10 +129,19 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
         write_cornell_sample(held, name, s.positives, s.negatives)
     shutil.copy2(out / "scenes" / "objects.parquet", held / "objects.parquet")
     ann = stage("annotate", lambda: annotate(checkpoint, held, out / "annotate", samples=1, overlays=True,
-                                             problems=quiet, progress=progress))
+                                             fallback="geometric", problems=quiet, progress=progress))
 
     def _evaluate():
+        import pyarrow as pa
+
+        from .datasets.tables import read_table, write_table
+
+        table = read_table(out / "annotate" / "annotations.parquet")
         result, breakdown = evaluate(out / "annotate" / "annotations.parquet", held, problems=quiet)
+        # Pix2Pix alone: images whose label fell back to the geometric baseline count as rejected (wrong).
+        own = table.filter(pa.array(np.array(table.column("source").to_pylist()) == "pix2pix"))
+        write_table(out / "annotate" / "pix2pix_only.parquet", own)
+        alone, alone_break = evaluate(out / "annotate" / "pix2pix_only.parquet", held, problems=quiet)
         base_dir = out / "baseline"
         from .generators.inference import Pix2PixModel
 
@@ -147,6 +156,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
         base, base_break = evaluate(base_dir, held, problems=quiet)
         return {"accuracy": result.accuracy, "images": result.images, "correct": result.n_correct,
                 "missing": result.missing, "by_category": breakdown.get("category", {}),
+                "pix2pix_accuracy": alone.accuracy, "pix2pix_by_category": alone_break.get("category", {}),
                 "baseline_accuracy": base.accuracy, "baseline_by_category": base_break.get("category", {})}
 
     ev = stage("evaluate", _evaluate)
@@ -171,11 +181,19 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
             return {"labels": 0, "images": 0, "feasible": 0, "feasible_share": 0.0, "reasons": {}, "note": str(err)}
 
     stage("check", _check)
-    summary = {"stages": stages, "reject_rate": ann["rejected"] / max(ann["images"], 1),
+    n_geo = sum(1 for r in _annotation_rows(out) if r["status"] == "ok" and r["source"] == "geometric")
+    summary = {"stages": stages, "reject_rate": n_geo / max(ann["images"], 1),
                "checkpoint": str(checkpoint), "pairs": pairs["pairs"]}
     _write_index(out, summary)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     return summary
+
+
+def _annotation_rows(out: Path) -> list:
+    import pyarrow.parquet as pq
+
+    path = out / "annotate" / "annotations.parquet"
+    return pq.read_table(path).to_pylist() if path.is_file() else []
 
 
 def _metrics_plot(out: Path) -> str:
@@ -210,6 +228,7 @@ def _write_index(out: Path, summary: dict) -> None:
     s = summary["stages"]
     ev = s["evaluate"]
     rows = "".join(f"<tr><td>{html.escape(k)}</td><td>{v['images']}</td><td>{v['accuracy']:.1%}</td>"
+                   f"<td>{ev['pix2pix_by_category'].get(k, {}).get('accuracy', 0.0):.1%}</td>"
                    f"<td>{ev['baseline_by_category'].get(k, {}).get('accuracy', float('nan')):.1%}</td></tr>"
                    for k, v in ev["by_category"].items())
     times = "".join(f"<tr><td>{k}</td><td>{v['seconds']:.0f} s</td></tr>" for k, v in s.items())
@@ -225,11 +244,13 @@ objects &rarr; rectangle metric &rarr; simulated calibration &rarr; feasibility 
 <a href="scenes/preview.png">Contact sheet</a></p><img src="scenes/preview.png" width="640">
 <h2>2. Training</h2><p>Pairs: {', '.join(f'{k} {v}' for k, v in summary['pairs'].items() if v)}.
 Checkpoint: {html.escape(summary['checkpoint'])}</p>{_metrics_plot(out)}
-<h2>3. Annotation of held-out objects</h2><p>{s['annotate']['images']} images, {s['annotate']['labelled']} labelled,
-reject rate {summary['reject_rate']:.1%}. <a href="annotate/index.html">Review sheet</a></p>
+<h2>3. Annotation of held-out objects</h2><p>{s['annotate']['images']} images; the generated rectangle was rejected for {summary['reject_rate']:.1%} of them,
+which then got the geometric baseline's label (<code>source = geometric</code>).
+<a href="annotate/index.html">Review sheet</a></p>
 <h2>4. Accuracy (rectangle metric: IoU &gt; 0.25, angle &lt; 30&deg;)</h2>
-<p>pix2grasp <b>{ev['accuracy']:.1%}</b> vs geometric baseline {ev['baseline_accuracy']:.1%} on {ev['images']} images.</p>
-<table><tr><th>category</th><th>images</th><th>pix2grasp</th><th>baseline</th></tr>{rows}</table>
+<p>pix2grasp (Pix2Pix, geometric fallback for rejects) <b>{ev['accuracy']:.1%}</b>; Pix2Pix alone
+{ev['pix2pix_accuracy']:.1%}; geometric baseline {ev['baseline_accuracy']:.1%}; on {ev['images']} held-out images.</p>
+<table><tr><th>category</th><th>images</th><th>pix2grasp</th><th>Pix2Pix alone</th><th>baseline</th></tr>{rows}</table>
 <h2>5. Calibration</h2><p>40 simulated observations, 1 mm noise: RMS {cal['rms'] * 1000:.2f} mm; camera pose error
 {cal['position_error'] * 1000:.2f} mm, {cal['rotation_error_deg']:.3f}&deg;. <a href="calib.json">calib.json</a></p>
 <h2>6. Feasibility on the Baxter</h2><p>{chk['feasible']}/{chk['labels']} labels feasible ({chk['feasible_share']:.1%}):

@@ -79,7 +79,7 @@ def extract_folder(generated, out, inputs=None, thickness: float = 2.0, plate_co
     for f in tqdm(files, desc="extract", unit="img", disable=not progress):
         try:
             img = read_rgb(f)
-            original = read_rgb(Path(inputs) / f.name) if inputs is not None else None
+            original = read_rgb(_input_for(Path(inputs), f.name)) if inputs is not None else None
         except InputError as err:
             problems.add_error(err, kind="unreadable images")
             continue
@@ -93,10 +93,19 @@ def extract_folder(generated, out, inputs=None, thickness: float = 2.0, plate_co
         rows.append(_rows(rel, image_id, e.params, e.status, e.score, "drawn", "keep", 0))
         if e.ok:
             write_cornell_rectangles(label_path_for_image(out / f.name), e.corners[None])
-    table = pa.Table.from_pylist(rows)
+    table = pa.Table.from_pylist(rows).replace_schema_metadata({"root": str(Path(generated).resolve())})
     write_table(out / "poses.parquet", table, kind="poses")
     return {"images": len(rows), "labels": statuses.get("ok", 0), "statuses": statuses,
             "skipped": problems.summary(), "table": str(out / "poses.parquet")}
+
+
+def _input_for(inputs: Path, name: str) -> Path:
+    """The plain image of a generated one: same name, or the name less a ``_<sample>`` suffix."""
+    exact = inputs / name
+    stem, _, k = Path(name).stem.rpartition("_")
+    if exact.is_file() or not (stem and k.isdigit()):
+        return exact
+    return inputs / f"{stem}{Path(name).suffix}"
 
 
 def cluster_candidates(params: np.ndarray, scores: np.ndarray, distance: float, angle_deg: float = 20.0):
@@ -248,7 +257,8 @@ def annotate(checkpoint, images, out, samples: int = 1, route_mode: str = "auto"
         bar.update(len(todo[start : start + batch_size]))
     bar.close()
     seconds = time.perf_counter() - t0
-    return _summarise(out, files, problems, resumed=len(files) - len(todo), seconds=seconds, overlays=overlays)
+    return _summarise(out, files, problems, resumed=len(files) - len(todo), seconds=seconds, overlays=overlays,
+                      root=Path(images))
 
 
 def _write_image_result(out: Path, root: Path, f: Path, image, labels, overlays: bool, style) -> None:
@@ -272,7 +282,7 @@ def _write_image_result(out: Path, root: Path, f: Path, image, labels, overlays:
     write_text_atomic(out / ".done" / f"{image_id}.json", json.dumps(rows, default=float))
 
 
-def _summarise(out: Path, files, problems, resumed: int, seconds: float, overlays: bool) -> dict:
+def _summarise(out: Path, files, problems, resumed: int, seconds: float, overlays: bool, root: Path) -> dict:
     rows = []
     for f in files:
         rec = out / ".done" / f"{image_id_for_image(f.name)}.json"
@@ -286,7 +296,9 @@ def _summarise(out: Path, files, problems, resumed: int, seconds: float, overlay
     labelled = len({r["image_id"] for r in rows if r["status"] == "ok"})
     images = len({r["image_id"] for r in rows})
     if rows:
-        write_table(out / "annotations.parquet", pa.Table.from_pylist(rows), kind="annotations")
+        # The images' folder, so that `check` and `evaluate` find images and depth beside them.
+        table = pa.Table.from_pylist(rows).replace_schema_metadata({"root": str(root.resolve())})
+        write_table(out / "annotations.parquet", table, kind="annotations")
     if overlays and rows:
         _contact_html(out, rows)
     return {"images": images, "labelled": labelled, "rejected": images - labelled,

@@ -26,8 +26,8 @@ from .training import TrainConfig, build_models, load_checkpoint, resolve_device
 __all__ = ["Pix2PixModel", "list_images", "generate_folder"]
 
 
-# Cornell depth (pcd0100d.tiff), object masks, and pix2grasp's own generated crops are not inputs.
-_AUXILIARY = re.compile(r"^(pcd\d+d|.*mask|.*_fake\d*|.*_input|.*_overlay)$")
+# Cornell depth (pcd0100d.tiff), object masks and review overlays are not inputs.
+_AUXILIARY = re.compile(r"^(pcd\d+d|.*mask|.*_overlay)$")
 
 
 def list_images(folder) -> list[Path]:
@@ -129,9 +129,11 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
                     samples: int = 1, seed: int = 0, problems: Problems | None = None, progress: bool = True) -> dict:
     """Generate rectangles for every image of a folder.
 
-    Writes ``OUT/<stem>_fake.png`` (``_fake<k>.png`` per sample when
-    stochastic), ``OUT/<stem>_input.png`` (the crop fed in) and
-    ``OUT/generated.parquet`` (image, crop box, sample, output file).
+    Writes ``OUT/fake/<stem>.png`` (``<stem>_<k>.png`` per sample when
+    stochastic), ``OUT/input/<stem>.png`` (the crop fed in) and
+    ``OUT/generated.parquet`` (image, crop box, sample, output file), so
+    that ``extract OUT/fake ... --inputs OUT/input`` reads the rectangles back
+    (in crop pixels; the crop boxes map them to the images).
 
     Returns
     -------
@@ -154,10 +156,10 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
         for k in range(n_samples):
             fakes = model.generate(inputs, stochastic, seed + k) if inputs else []
             for f, c, a, fake in zip(batch, crops, inputs, fakes):
-                name = f"{f.stem}_fake{k}.png" if stochastic else f"{f.stem}_fake.png"
+                name = f"fake/{f.stem}_{k}.png" if stochastic else f"fake/{f.stem}.png"
                 write_rgb(out / name, fake)
                 if k == 0:
-                    write_rgb(out / f"{f.stem}_input.png", a)
+                    write_rgb(out / "input" / f"{f.stem}.png", a)
                 rows.append({"image": str(f), "output": name, "sample": k, "crop_x0": c.x0, "crop_y0": c.y0,
                              "crop_size": c.size, "size": c.out})
         bar.update(len(files[start : start + batch_size]))
