@@ -73,8 +73,12 @@ class Extraction:
         return params_to_corners(self.params)[0]
 
 
+def _hsv(image: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2HSV_FULL).astype(np.int16)  # hue 0..255
+
+
 def colour_mask(image: np.ndarray, rgb, hue_tol_deg: float = 25.0, min_sat: float = 0.2,
-                min_val: float = 0.3) -> np.ndarray:
+                min_val: float = 0.3, hsv: np.ndarray | None = None) -> np.ndarray:
     """Pixels of (about) a colour: hue within ``hue_tol_deg``, saturation and value above the minimums.
 
     Parameters
@@ -82,6 +86,8 @@ def colour_mask(image: np.ndarray, rgb, hue_tol_deg: float = 25.0, min_sat: floa
     image : ndarray, shape (H, W, 3), uint8 RGB
     rgb : tuple of int
         The colour drawn, e.g. (0, 255, 0).
+    hsv : ndarray, optional
+        The image already converted (``cv2.COLOR_RGB2HSV_FULL``), to share between colours.
 
     Returns
     -------
@@ -93,20 +99,22 @@ def colour_mask(image: np.ndarray, rgb, hue_tol_deg: float = 25.0, min_sat: floa
     >>> colour_mask(img, (0, 255, 0)).tolist()
     [[True, False], [False, False]]
     """
-    hsv = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2HSV_FULL).astype(np.int16)  # hue 0..255
+    hsv = _hsv(image) if hsv is None else hsv
     target = colorsys.rgb_to_hsv(*(c / 255.0 for c in rgb))[0] * 256.0
     d = np.abs(hsv[..., 0] - target)
     d = np.minimum(d, 256 - d)
     return (d <= hue_tol_deg * 256 / 360) & (hsv[..., 1] >= min_sat * 255) & (hsv[..., 2] >= min_val * 255)
 
 
-def _drop_specks(mask: np.ndarray, keep_fraction: float = 0.05, min_area: int = 3) -> np.ndarray:
+def _drop_specks(mask: np.ndarray, keep_fraction: float = 0.05, min_area: int = 3):
+    """The mask without small components, and the component label of every pixel (0 = none)."""
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     if n <= 1:
-        return mask
+        return mask, labels
     areas = stats[1:, cv2.CC_STAT_AREA]
     keep = areas >= max(min_area, keep_fraction * areas.max())
-    return keep[labels - 1] & (labels > 0)
+    kept = keep[labels - 1] & (labels > 0)
+    return kept, np.where(kept, labels, 0)
 
 
 def _line_fit(pts: np.ndarray):
@@ -142,7 +150,7 @@ def _mean_axis(angles, weights) -> float:
     return float(wrap_angle(np.arctan2((w * np.sin(a)).sum(), (w * np.cos(a)).sum()) / 2))
 
 
-def _split_plates(pts: np.ndarray, thickness: float) -> list[np.ndarray]:
+def _split_plates(pts: np.ndarray, thickness: float, component: np.ndarray) -> list[np.ndarray]:
     """The two plate edges: K-means (k = 2), or a split along a principal axis when that fits better.
 
     K-means alone cuts long plates that are close together across the middle
@@ -151,9 +159,18 @@ def _split_plates(pts: np.ndarray, thickness: float) -> list[np.ndarray]:
     the split with the least spread along that line, relative to the
     separation of the means, is the right one.
     """
-    labels = [KMeans(n_clusters=2, n_init=3, random_state=0).fit(pts).labels_]
     mean, _, _ = _line_fit(pts)
     evecs = np.linalg.eigh(np.cov((pts - mean).T))[1]
+    # K-means seeded with the two largest connected pieces (the plates, as a rule; a stray speck is
+    # small), else with the extreme points along the major axis: one deterministic run.
+    ids, counts = np.unique(component, return_counts=True)
+    if len(ids) >= 2:
+        top = ids[np.argsort(-counts)[:2]]
+        init = np.stack([pts[component == c].mean(axis=0) for c in top])
+    else:
+        along = (pts - mean) @ evecs[:, 1]
+        init = pts[[int(np.argmin(along)), int(np.argmax(along))]]
+    labels = [KMeans(n_clusters=2, init=init, n_init=1).fit(pts).labels_]
     for axis in evecs.T:
         side = (pts - mean) @ axis > 0
         if 2 <= side.sum() <= len(pts) - 2:
@@ -223,19 +240,21 @@ def extract_pose(
     ('ok', [80.0, 60.0, 0.3, 20.0, 50.0])
     """
     nan = np.full(5, np.nan)
-    plate = colour_mask(generated, plate_color)
-    opening = colour_mask(generated, opening_color)
+    hsv = _hsv(generated)
+    plate = colour_mask(generated, plate_color, hsv=hsv)
+    opening = colour_mask(generated, opening_color, hsv=hsv)
     if original is not None:
         k = np.ones((3, 3), np.uint8)
-        plate &= ~cv2.dilate(colour_mask(original, plate_color).astype(np.uint8), k).astype(bool)
-        opening &= ~cv2.dilate(colour_mask(original, opening_color).astype(np.uint8), k).astype(bool)
-    plate = _drop_specks(plate)
+        hsv_in = _hsv(original)
+        plate &= ~cv2.dilate(colour_mask(original, plate_color, hsv=hsv_in).astype(np.uint8), k).astype(bool)
+        opening &= ~cv2.dilate(colour_mask(original, opening_color, hsv=hsv_in).astype(np.uint8), k).astype(bool)
+    plate, pieces = _drop_specks(plate)
     ys, xs = np.nonzero(plate)
     n = len(xs)
     if n < min_pixels:
         return Extraction(nan, "no_plate_pixels", 0.0, n)
     pts = np.column_stack([xs + 0.5, ys + 0.5])
-    clusters = _split_plates(pts, thickness)
+    clusters = _split_plates(pts, thickness, pieces[ys, xs])
     if min(len(c) for c in clusters) < 2:
         return Extraction(nan, "one_cluster", 0.0, n)
     fits = [_line_fit(c) for c in clusters]

@@ -23,12 +23,14 @@ __all__ = ["ObjectShape", "object_mask", "object_shape", "centroid"]
 
 
 def _foreground(image: np.ndarray) -> np.ndarray:
-    lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB).astype(np.float32)
+    lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB)
     h, w = lab.shape[:2]
-    # The table dominates the middle of the view (the object is small), not its border (floor, walls).
-    centre = lab[h // 5 : h - h // 5, w // 5 : w - w // 5].reshape(-1, 3)
-    table = np.median(centre, axis=0)
-    dist = np.linalg.norm(lab - table, axis=2)
+    # The table dominates the middle of the view (the object is small), not its border (floor, walls);
+    # every third pixel is plenty for its median.
+    centre = lab[h // 5 : h - h // 5 : 3, w // 5 : w - w // 5 : 3].reshape(-1, 3)
+    table = np.median(centre, axis=0).astype(np.float32)
+    diff = lab.astype(np.float32) - table
+    dist = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
     dist8 = np.clip(dist * (255.0 / max(dist.max(), 1e-6)), 0, 255).astype(np.uint8)
     thr, fg = cv2.threshold(cv2.GaussianBlur(dist8, (5, 5), 0), 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
     # A near-uniform image (no object) gives a meaningless Otsu split: demand real contrast.
