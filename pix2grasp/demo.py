@@ -206,7 +206,7 @@ def _metrics_plot(out: Path) -> str:
     import matplotlib.pyplot as plt
     import pyarrow.parquet as pq
 
-    m = pq.read_table(path).to_pandas()
+    m = pq.read_table(path).to_pydict()
     fig, ax = plt.subplots(1, 2, figsize=(9, 3))
     ax[0].plot(m["step"], m["val_l1"], "o-")
     ax[0].set_title("validation L1")

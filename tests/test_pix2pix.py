@@ -60,8 +60,8 @@ def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
     b = load_checkpoint(tmp_path / "b" / "latest.pt")
     for name, w in a["generator"].items():
         assert torch.equal(w, b["generator"][name]), name
-    m = pq.read_table(tmp_path / "a" / "metrics.parquet").to_pandas()
-    assert list(m["step"]) == [3, 6] and np.isfinite(m["val_l1"]).all()
+    m = pq.read_table(tmp_path / "a" / "metrics.parquet").to_pydict()
+    assert m["step"] == [3, 6] and np.isfinite(m["val_l1"]).all()
     state = load_checkpoint(tmp_path / "a" / "best.pt")
     for key in ("generator", "discriminator", "opt_g", "opt_d", "step", "config"):
         assert key in state
