@@ -191,7 +191,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     if not labels and fallback == "geometric":
         shape = object_shape(object_mask(image))
         if shape is not None:
-            p = geometric_grasp(shape, h=h_img or 20.0, w=w_img)
+            p = geometric_grasp(shape, h=h_img or 20.0)  # the baseline: opening = the minor extent + clearance
             labels.append({"params": p, "status": "ok", "score": 0.0, "source": "geometric", "route": "translate",
                            "route_reason": "fallback", "support": 0})
     return labels + rejected

@@ -17,7 +17,7 @@ from .cornell import CornellDataset, GraspSample, write_cornell_sample, write_ob
 from .jacquard import JacquardDataset, corners_to_jacquard, jacquard_names, write_jacquard_grasps
 from .metric import Evaluation, evaluate_rectangles
 from .problems import InputError, Problems
-from .tables import REQUIRED, read_table, samples_to_table, table_corners, table_to_samples, write_table
+from .tables import read_table, samples_to_table, table_corners, table_to_samples, write_table
 
 __all__ = ["detect_format", "read_samples", "read_rectangle_table", "convert", "evaluate", "FORMATS"]
 
@@ -137,8 +137,9 @@ def convert(src, dst, to: str | None = None, copy_images: bool = True, problems:
 
 
 def _category_columns(table: pa.Table) -> list[str]:
-    skip = set(REQUIRED) | {"object_id"}
-    return [c for c in table.column_names if c not in skip and pa.types.is_string(table.schema.field(c).type)]
+    """Columns that group images: ``category``, ``route``, and any ``*_category``."""
+    return [c for c in table.column_names if (c in ("category", "route") or c.endswith("_category"))
+            and pa.types.is_string(table.schema.field(c).type)]
 
 
 def evaluate(

@@ -141,7 +141,8 @@ class Evaluation:
             ``category -> {'images', 'correct', 'accuracy'}``.
         """
         if isinstance(categories, dict):
-            cats = np.array([str(categories.get(i)) for i in self.image_id])
+            cats = np.array([str(categories[i]) if categories.get(i) is not None else "(none)"
+                             for i in self.image_id])
         else:
             cats = np.asarray(categories, dtype=str)
         out = {}
