@@ -161,7 +161,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
                 "pix2pix_accuracy": alone.accuracy, "pix2pix_by_category": alone_break.get("category", {}),
                 "baseline_accuracy": base.accuracy, "baseline_by_category": base_break.get("category", {})}
 
-    ev = stage("evaluate", _evaluate)
+    stage("evaluate", _evaluate)
 
     def _calibrate():
         setup = camera_setup("anukul")

@@ -3,7 +3,7 @@ import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
 
-from pix2grasp.annotator.annotate import annotate, cluster_candidates, extract_folder, label_image
+from pix2grasp.annotator.annotate import annotate, cluster_candidates, label_image
 from pix2grasp.cli import main
 from pix2grasp.datasets import CornellDataset, read_cornell_rectangles
 from pix2grasp.datasets.crop import SquareCrop

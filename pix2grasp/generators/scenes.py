@@ -91,15 +91,14 @@ class SceneRenderer:
         self.view, self.proj, self.near, self.far = _gl_matrices(self.setup)
         self.meshes = mesh_sources() if "irregular" in config.categories else []
         self.textures = _table_textures(seed)
-        self._texture_ids: dict = {}
 
     def close(self):
         self.p.disconnect(self.client)
 
-    def _world(self, rng):
+    def _world(self, rng) -> None:
+        """A fresh world: gravity and the textured table."""
         p, c = self.p, self.client
         p.resetSimulation(physicsClientId=c)
-        self._texture_ids = {}
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         z = self.setup.table_height
         centre = self._table_centre()
@@ -113,7 +112,6 @@ class SceneRenderer:
         tex = p.loadTexture(self.textures[k], physicsClientId=c)
         p.changeVisualShape(table, -1, textureUniqueId=tex, physicsClientId=c)
         p.changeDynamics(table, -1, lateralFriction=0.8, physicsClientId=c)
-        return table
 
     def _table_centre(self):
         return WORKSPACE["centre"] if self.config.camera == "anukul" else (0.0, 0.0)
@@ -140,7 +138,7 @@ class SceneRenderer:
 
     def _try(self, rng):
         p, c = self.p, self.client
-        table = self._world(rng)
+        self._world(rng)
         category = str(rng.choice(self.config.categories))
         spec = draw_object(category, rng, self.meshes)
         pos = self._place(rng)
