@@ -167,6 +167,7 @@ def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fr
 @click.option("--batch-size", default=1, show_default=True)
 @click.option("--lr", default=2e-4, show_default=True)
 @click.option("--gan-mode", type=click.Choice(["vanilla", "lsgan"]), default="vanilla", show_default=True)
+@click.option("--lambda-l1", default=1000.0, show_default=True, help="Weight of the L1 term (the paper: 100).")
 @click.option("--head", type=click.Choice(["image", "layer"]), default="layer", show_default=True,
               help="'image': the paper's U-Net output; 'layer': paint only the rectangle layer over A.")
 @click.option("--mask-channel/--no-mask-channel", default=True, show_default=True,
@@ -179,7 +180,7 @@ def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fr
 @click.option("--amp", is_flag=True, help="Mixed precision on CUDA.")
 @click.option("--resume", is_flag=True, help="Continue RUN/latest.pt exactly.")
 @click.option("--seed", default=0, show_default=True)
-def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, gan_mode, head, mask_channel,
+def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, gan_mode, lambda_l1, head, mask_channel,
           edge_weight, best_of, paper, device, amp, resume, seed):
     """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt)."""
     from .annotator.scoring import grasp_scores
@@ -187,10 +188,10 @@ def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, ga
     from .generators.training import train as train_
 
     if paper:
-        head, mask_channel, edge_weight, best_of = "image", False, 0.0, 0
+        head, mask_channel, edge_weight, best_of, lambda_l1 = "image", False, 0.0, 0, 100.0
     cfg = TrainConfig(steps=steps, save_every=save_every, patch=int(patch), ngf=ngf, ndf=ndf, batch_size=batch_size,
-                      lr=lr, gan_mode=gan_mode, head=head, mask_channel=mask_channel, edge_weight=edge_weight,
-                      best_of=best_of, amp=amp, seed=seed)
+                      lr=lr, gan_mode=gan_mode, lambda_l1=lambda_l1, head=head, mask_channel=mask_channel,
+                      edge_weight=edge_weight, best_of=best_of, amp=amp, seed=seed)
     try:
         s = train_(pairs_dir, run, cfg, device=device, resume=resume, score_fn=grasp_scores)
     except (InputError, ValueError) as err:

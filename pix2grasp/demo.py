@@ -109,7 +109,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     if checkpoint is None:
         tcfg = TrainConfig(steps=cfg.steps, save_every=cfg.save_every, patch=70, ngf=cfg.ngf, ndf=cfg.ndf,
                            batch_size=cfg.batch_size, head="layer", mask_channel=True, edge_weight=10.0,
-                           best_of=6, val_images=64, seed=cfg.seed)
+                           best_of=6, lambda_l1=1000.0, val_images=64, seed=cfg.seed)
         stage("train", lambda: train(out / "pairs", out / "run", tcfg, device="auto", resume=True,
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"
