@@ -246,8 +246,8 @@ def annotate(checkpoint, images, out, samples: int = 1, route_mode: str = "auto"
     t0 = time.perf_counter()
     bar = tqdm(total=len(todo), desc="annotate", unit="img", disable=not progress)
     for start in range(0, len(todo), batch_size):
-        batch, imgs, crops, inputs = model.read_batch(todo[start : start + batch_size], problems)
-        gens = [model.generate(inputs, stochastic=samples > 1, seed=seed + k) for k in range(samples)] if inputs \
+        batch, imgs, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems)
+        gens = [model.generate(nets, stochastic=samples > 1, seed=seed + k) for k in range(samples)] if nets \
             else []
         for j, (f, img, crop) in enumerate(zip(batch, imgs, crops)):
             labels = label_image(img, [g[j] for g in gens], model.style, crop, route_mode=route_mode,

@@ -79,41 +79,47 @@ class Pix2PixModel:
         policy = "object" if self.config.crop == "labels" else self.config.crop
         return crop_for(image, policy, self.config.crop_size, self.config.size)
 
-    def _inputs(self, crops_a: list[np.ndarray]) -> torch.Tensor:
-        arrs = []
-        for a in crops_a:
-            if self.config.mask_channel:
-                a = np.concatenate([a, (object_mask(a) * 255).astype(np.uint8)[..., None]], axis=2)
-            arrs.append(a)
-        t = torch.from_numpy(np.stack(arrs)).permute(0, 3, 1, 2).float() / 127.5 - 1
-        return t.to(self.device)
+    def prepare(self, image: np.ndarray):
+        """Crop an image as in training: the crop, its RGB pixels, and the network input.
+
+        The object-mask channel is computed on the whole image and then cropped, exactly as
+        :func:`~.pairs.make_pairs` made it (a mask of the crop alone would take the object,
+        which fills the middle of the crop, for the table).
+        """
+        crop = self.crop(image)
+        a = crop.apply(image)
+        net = a
+        if self.config.mask_channel:
+            net = np.concatenate([a, crop.apply(object_mask(image).astype(np.uint8) * 255)[..., None]], axis=2)
+        return crop, a, net
 
     def read_batch(self, files, problems: Problems):
-        """Read images and crop them as the model expects; unreadable files are reported and left out.
+        """Read and prepare images; unreadable files are reported and left out.
 
         Returns
         -------
-        files, images, crops, inputs : lists of equal length
-            The readable files, their images, their crops and the cropped inputs.
+        files, images, crops, inputs, net_inputs : lists of equal length
+            The readable files, their images, crops, cropped RGB inputs and network inputs.
         """
-        kept, images, crops, inputs = [], [], [], []
+        kept, images, crops, inputs, nets = [], [], [], [], []
         for f in files:
             try:
                 img = read_rgb(f)
             except InputError as err:
                 problems.add_error(err, kind="unreadable images")
                 continue
-            c = self.crop(img)
+            c, a, net = self.prepare(img)
             kept.append(f)
             images.append(img)
             crops.append(c)
-            inputs.append(c.apply(img))
-        return kept, images, crops, inputs
+            inputs.append(a)
+            nets.append(net)
+        return kept, images, crops, inputs, nets
 
     @torch.no_grad()
-    def generate(self, crops_a: list[np.ndarray], stochastic: bool = False, seed: int = 0) -> np.ndarray:
-        """Generated crops (N, S, S, 3) uint8 for input crops (each (S, S, 3) uint8)."""
-        x = self._inputs(crops_a)
+    def generate(self, net_inputs: list[np.ndarray], stochastic: bool = False, seed: int = 0) -> np.ndarray:
+        """Generated crops (N, S, S, 3) uint8 for network inputs from :meth:`prepare` (each (S, S, C) uint8)."""
+        x = torch.from_numpy(np.stack(net_inputs)).permute(0, 3, 1, 2).float().to(self.device) / 127.5 - 1
         if stochastic:
             torch.manual_seed(seed)
             for m in self.G.modules():  # dropout on, BatchNorm statistics frozen
@@ -152,9 +158,9 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
     n_samples = samples if stochastic else 1
     bar = tqdm(total=len(files), desc="generate", unit="img", disable=not progress)
     for start in range(0, len(files), batch_size):
-        batch, _, crops, inputs = model.read_batch(files[start : start + batch_size], problems)
+        batch, _, crops, inputs, nets = model.read_batch(files[start : start + batch_size], problems)
         for k in range(n_samples):
-            fakes = model.generate(inputs, stochastic, seed + k) if inputs else []
+            fakes = model.generate(nets, stochastic, seed + k) if nets else []
             for f, c, a, fake in zip(batch, crops, inputs, fakes):
                 name = f"fake/{f.stem}_{k}.png" if stochastic else f"fake/{f.stem}.png"
                 write_rgb(out / name, fake)
