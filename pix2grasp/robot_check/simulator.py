@@ -45,11 +45,16 @@ def baxter_urdf_path() -> Path:
 
 def _resolved_urdf() -> Path:
     """A copy of the URDF whose ``package://`` mesh paths are absolute, which pybullet needs."""
+    import hashlib
+
+    from ..datasets.files import write_text_atomic
+
     urdf = baxter_urdf_path()
     share = urdf.parents[4]  # .../share/example-robot-data/robots/baxter_description/urdf/baxter.urdf
-    out = Path(tempfile.gettempdir()) / f"pix2grasp-baxter-{abs(hash(str(urdf))) % 10**8}.urdf"
+    digest = hashlib.sha1(str(urdf).encode()).hexdigest()[:12]  # stable across processes, unlike hash()
+    out = Path(tempfile.gettempdir()) / f"pix2grasp-baxter-{digest}.urdf"
     if not out.exists():
-        out.write_text(urdf.read_text().replace("package://", f"{share}/"))
+        write_text_atomic(out, urdf.read_text().replace("package://", f"{share}/"))
     return out
 
 
