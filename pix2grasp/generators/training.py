@@ -160,20 +160,19 @@ class PairData:
         a_out, b_out, all_out = [], [], []
         for i in index:
             a, m = self.A[i], self.mask[i]
-            c = self.corners[i : i + 1]
-            others = self.positives[i][:alternatives]
+            # The pair's rectangle first, then the alternatives: one stack, moved together.
+            rects = np.concatenate([self.corners[i : i + 1], self.positives[i][:alternatives]])
             if load > s:
                 a = cv2.resize(a, (load, load), interpolation=cv2.INTER_LINEAR)
                 m = cv2.resize(m, (load, load), interpolation=cv2.INTER_NEAREST)
                 ox, oy = (int(v) for v in rng.integers(0, load - s + 1, 2))
                 a, m = a[oy : oy + s, ox : ox + s], m[oy : oy + s, ox : ox + s]
                 f = load / s
-                c = affine(c, [[f, 0, -ox], [0, f, -oy]])
-                others = affine(others, [[f, 0, -ox], [0, f, -oy]]) if len(others) else others
+                rects = affine(rects, [[f, 0, -ox], [0, f, -oy]])
             if flip and rng.random() < 0.5:
                 a, m = a[:, ::-1], m[:, ::-1]
-                c = affine(c, [[-1, 0, s], [0, 1, 0]])
-                others = affine(others, [[-1, 0, s], [0, 1, 0]]) if len(others) else others
+                rects = affine(rects, [[-1, 0, s], [0, 1, 0]])
+            c, others = rects[:1], rects[1:]
             b = draw_rectangles(a, c, style)
             if alternatives:
                 targets = [b] + [draw_rectangles(a, o[None], style) for o in others]
