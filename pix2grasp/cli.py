@@ -175,13 +175,17 @@ def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fr
 @click.option("--edge-weight", default=10.0, show_default=True, help="Extra L1 weight on the rectangle's pixels.")
 @click.option("--best-of", default=6, show_default=True,
               help="L1 against the nearest of up to K positives of the image (0: the pair's own only).")
+@click.option("--rotate/--no-rotate", default=False, show_default=True,
+              help="Random quarter turns on top of the flip (all eight views of the crop in training).")
+@click.option("--val-views", default=8, show_default=True,
+              help="Views of each validation crop that vote, as annotate --views (1-8).")
 @click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1, one target.")
 @click.option("--device", default="auto", show_default=True)
 @click.option("--amp", is_flag=True, help="Mixed precision on CUDA.")
 @click.option("--resume", is_flag=True, help="Continue RUN/latest.pt exactly.")
 @click.option("--seed", default=0, show_default=True)
 def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, gan_mode, lambda_l1, head, mask_channel,
-          edge_weight, best_of, paper, device, amp, resume, seed):
+          edge_weight, best_of, rotate, val_views, paper, device, amp, resume, seed):
     """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt)."""
     from .annotator.scoring import grasp_scores
     from .generators.training import TrainConfig
@@ -191,7 +195,8 @@ def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, ga
         head, mask_channel, edge_weight, best_of, lambda_l1 = "image", False, 0.0, 0, 100.0
     cfg = TrainConfig(steps=steps, save_every=save_every, patch=int(patch), ngf=ngf, ndf=ndf, batch_size=batch_size,
                       lr=lr, gan_mode=gan_mode, lambda_l1=lambda_l1, head=head, mask_channel=mask_channel,
-                      edge_weight=edge_weight, best_of=best_of, amp=amp, seed=seed)
+                      edge_weight=edge_weight, best_of=best_of, rotate=rotate, val_views=val_views, amp=amp,
+                      seed=seed)
     try:
         s = train_(pairs_dir, run, cfg, device=device, resume=resume, score_fn=grasp_scores)
     except (InputError, ValueError) as err:
@@ -210,14 +215,17 @@ def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, ga
 @click.option("--device", default="auto", show_default=True)
 @click.option("--stochastic", is_flag=True, help="Keep dropout on (the paper's noise).")
 @click.option("--samples", default=1, show_default=True, help="Samples per image with --stochastic.")
+@click.option("--views", default=1, show_default=True,
+              help="Also run on up to 8 symmetries of each crop, each output mapped back.")
 @click.option("--seed", default=0, show_default=True)
-def generate(checkpoint, images, out, batch_size, device, stochastic, samples, seed):
+def generate(checkpoint, images, out, batch_size, device, stochastic, samples, views, seed):
     """Draw rectangles on every image of IMAGES with a trained CHECKPOINT."""
     from .generators.inference import generate_folder
 
     problems = Problems(echo=lambda line: click.echo(line, err=True))
     try:
-        s = generate_folder(checkpoint, images, out, batch_size, device, stochastic, samples, seed, problems)
+        s = generate_folder(checkpoint, images, out, batch_size, device, stochastic, samples, seed, views=views,
+                            problems=problems)
     except (InputError, ValueError) as err:
         _fail(err)
     click.echo(f"generated {s['outputs']} images for {s['images']} inputs -> {out}; manifest -> {s['manifest']}")
@@ -256,6 +264,8 @@ def _shard(value: str) -> tuple[int, int]:
 @click.argument("images", type=click.Path())
 @click.argument("out", type=click.Path())
 @click.option("--samples", default=1, show_default=True, help="K stochastic generations, clustered and ranked.")
+@click.option("--views", default=8, show_default=True,
+              help="Symmetries of each crop the generator also runs on (1-8); all outputs vote.")
 @click.option("--route", "route_mode", type=click.Choice(["auto", "translate", "keep"]), default="auto",
               show_default=True)
 @click.option("--refine", "refine_mode", type=click.Choice(["fixed", "measured"]), default="fixed", show_default=True)
@@ -264,14 +274,17 @@ def _shard(value: str) -> tuple[int, int]:
 @click.option("--shard", default="0/1", show_default=True, help="I/N: this machine's share of the images.")
 @click.option("--device", default="auto", show_default=True)
 @click.option("--batch-size", default=8, show_default=True)
-def annotate(checkpoint, images, out, samples, route_mode, refine_mode, fallback, overlays, shard, device, batch_size):
+def annotate(checkpoint, images, out, samples, views, route_mode, refine_mode, fallback, overlays, shard, device,
+             batch_size):
     """Label every image of IMAGES with a trained CHECKPOINT: Cornell files, annotations.parquet."""
     from .annotator.annotate import annotate as annotate_
 
     problems = Problems(echo=lambda line: click.echo(line, err=True))
     try:
-        s = annotate_(checkpoint, images, out, samples, route_mode, refine_mode, overlays, _shard(shard),
-                      None if fallback == "none" else fallback, device, batch_size, problems=problems)
+        s = annotate_(checkpoint, images, out, samples=samples, views=views, route_mode=route_mode,
+                      refine_mode=refine_mode, overlays=overlays, shard=_shard(shard),
+                      fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
+                      problems=problems)
     except (InputError, ValueError) as err:
         _fail(err)
     click.echo(f"{s['images']} images: {s['labelled']} labelled, {s['rejected']} without a label; "

@@ -128,7 +128,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
             _link(s.root / s.depth, held / f"{image_id}d.tiff")
         write_cornell_sample(held, name, s.positives, s.negatives)
     shutil.copy2(out / "scenes" / "objects.parquet", held / "objects.parquet")
-    ann = stage("annotate", lambda: annotate(checkpoint, held, out / "annotate", samples=1, overlays=True,
+    ann = stage("annotate", lambda: annotate(checkpoint, held, out / "annotate", samples=1, views=8, overlays=True,
                                              fallback="geometric", problems=quiet, progress=progress))
 
     def _evaluate():

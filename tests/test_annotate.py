@@ -64,6 +64,25 @@ def test_generate_command(tiny_model, tiny_scenes, tmp_path):
     assert r.exit_code == 0, r.output
     t = pq.read_table(tmp_path / "g" / "generated.parquet")
     assert t.num_rows == 16 and set(t.column("sample").to_pylist()) == {0, 1}
+    r = CliRunner().invoke(main, ["generate", str(tiny_model), str(tiny_scenes / "01"), str(tmp_path / "v"),
+                                  "--views", "4"])
+    assert r.exit_code == 0, r.output
+    t = pq.read_table(tmp_path / "v" / "generated.parquet")
+    assert t.num_rows == 32 and set(t.column("view").to_pylist()) == {0, 4, 2, 6}
+    assert len(list((tmp_path / "v" / "fake").glob("*.png"))) == 32
+
+
+def test_each_view_is_generated_on_the_turned_crop_and_mapped_back(tiny_model, tiny_scenes):
+    from pix2grasp.datasets.problems import Problems
+    from pix2grasp.generators.inference import Pix2PixModel, list_images
+    from pix2grasp.generators.views import undo_view, view_image
+
+    model = Pix2PixModel(tiny_model, "cpu")
+    *_, nets = model.read_batch(list_images(tiny_scenes / "01")[:2], Problems(echo=None))
+    for k in (1, 6):
+        by_hand = undo_view(model.generate([view_image(n, k) for n in nets]), k)
+        assert np.abs(model.generate(nets, view=k).astype(int) - by_hand).max() <= 1
+    assert not np.array_equal(model.generate(nets, view=1), model.generate(nets))  # the untrained net is not symmetric
 
 
 def test_label_image_clusters_samples_and_maps_back():

@@ -62,6 +62,11 @@ def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
         assert torch.equal(w, b["generator"][name]), name
     m = pq.read_table(tmp_path / "a" / "metrics.parquet").to_pydict()
     assert m["step"] == [3, 6] and np.isfinite(m["val_l1"]).all()
+    assert (np.array(m["val_l1_nearest"]) <= np.array(m["val_l1"]) + 1e-6).all()  # the pair's own is one candidate
+    from PIL import Image
+
+    sheet = Image.open(tmp_path / "a" / "samples" / "step_0000006.png")
+    assert sheet.size[0] == 4 * 2 * 64  # four columns of input | output
     state = load_checkpoint(tmp_path / "a" / "best.pt")
     for key in ("generator", "discriminator", "opt_g", "opt_d", "step", "config"):
         assert key in state

@@ -1,12 +1,14 @@
 """From images to labels: ``extract`` (rectangles already drawn) and ``annotate`` (the whole pipeline).
 
-``annotate`` runs, per image: the checkpoint's crop, the generator (K
-stochastic samples with ``samples > 1``), pose extraction, the mapping back
-to the image's pixels, the object mask and centroid, routing
-(regular/irregular), translation of regular objects to the centroid, and
-refinement of h and w. Candidates from several samples are clustered by
-position and angle and ranked by how many samples agree, so one image can
-carry several labels, as Cornell's do. A candidate whose extraction failed
+``annotate`` runs, per image: the checkpoint's crop, the generator (on
+``views`` symmetries of the crop, each output turned back, and K stochastic
+samples with ``samples > 1``), pose extraction, the mapping back to the
+image's pixels, the object mask and centroid, routing (regular/irregular),
+translation of regular objects to the centroid, and refinement of h and w.
+Candidates from all outputs are clustered by position and angle and ranked
+by how many agree, so one image can carry several labels, as Cornell's do.
+Voting over the eight views is the default: it is what lifts the generator
+above the geometric baseline (see ``benchmarks/ablate_pix2pix.py``). A candidate whose extraction failed
 is never a label; it stays in the Parquet with its status. With
 ``fallback='geometric'`` an image without a usable candidate gets the
 geometric baseline instead (``source = geometric``).
@@ -36,7 +38,7 @@ from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, write_table
 from .extraction import extract_pose
 from .routing import ROUTES, geometric_grasp, refine, route, translate_to_centroid
 
-__all__ = ["extract_folder", "annotate", "cluster_candidates", "label_image"]
+__all__ = ["extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image"]
 
 
 def _rows(image_rel, image_id, params, status, score, source, route_name, rect_index, extra=None):
@@ -133,6 +135,44 @@ def cluster_candidates(params: np.ndarray, scores: np.ndarray, distance: float, 
     return clusters
 
 
+def extract_candidates(candidates, original, style):
+    """Rectangles read from several generated crops of one input (samples, views).
+
+    Parameters
+    ----------
+    candidates : sequence of ndarray, shape (S, S, 3), uint8
+        Generated crops, all in the frame of ``original``.
+    original : ndarray, shape (S, S, 3), uint8
+        The crop that was fed in (its own plate-coloured pixels are ignored).
+    style : RectangleStyle
+
+    Returns
+    -------
+    corners : ndarray, shape (M, 4, 2), float64
+        The extracted rectangles (crop pixels), M <= len(candidates).
+    scores : ndarray, shape (M,)
+    rejected : list of str
+        The status of each candidate whose extraction failed.
+    """
+    corners, scores, rejected = [], [], []
+    for cand in candidates:
+        e = extract_pose(cand, original, style.plate_color, style.opening_color, style.thickness)
+        if e.ok:
+            corners.append(e.corners)
+            scores.append(e.score)
+        else:
+            rejected.append(e.status)
+    return np.array(corners).reshape(-1, 4, 2), np.array(scores, dtype=float), rejected
+
+
+def vote(params: np.ndarray, scores: np.ndarray):
+    """Clusters of candidate rectangles (N, 5), most-supported first (see :func:`cluster_candidates`).
+
+    Candidates closer than half the median opening, and within 20 degrees, agree.
+    """
+    return cluster_candidates(params, scores, 0.5 * float(np.median(params[:, 4])))
+
+
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
                 median_w=None, fallback=None, max_labels=5):
     """Turn one image's generated crops into labels.
@@ -142,7 +182,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     image : ndarray, shape (H, W, 3)
         The original image.
     candidates : list of ndarray, shape (S, S, 3)
-        Generated crops (one per sample).
+        Generated crops (one per sample and view), each in the frame of ``crop``.
     style : RectangleStyle
     crop : SquareCrop
         The crop the candidates were generated in.
@@ -165,21 +205,13 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     scale = 1.0 / crop.factor
     h_img = median_h * scale if median_h else None
     w_img = median_w * scale if median_w else None
-    good, rejected = [], []
-    for cand in candidates:
-        e = extract_pose(cand, a, style.plate_color, style.opening_color, style.thickness)
-        if e.ok:
-            p = corners_to_params(crop.to_source(e.corners[None]))[0]
-            good.append((p, e.score))
-        else:
-            rejected.append({"params": np.full(5, np.nan), "status": e.status, "score": 0.0, "source": "pix2pix",
-                             "route": "", "route_reason": "", "support": 1})
+    corners, scores, statuses = extract_candidates(candidates, a, style)
+    rejected = [{"params": np.full(5, np.nan), "status": st, "score": 0.0, "source": "pix2pix", "route": "",
+                 "route_reason": "", "support": 1} for st in statuses]
     labels = []
-    if good:
-        params = np.array([g[0] for g in good])
-        scores = np.array([g[1] for g in good])
-        distance = 0.5 * float(np.median(params[:, 4]))
-        for mean, support, score in cluster_candidates(params, scores, distance)[:max_labels]:
+    if len(corners):
+        params = corners_to_params(crop.to_source(corners))
+        for mean, support, score in vote(params, scores)[:max_labels]:
             mask = object_mask(image, point=mean[:2])
             shape = object_shape(mask)
             kind, why = route(shape)
@@ -197,7 +229,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     return labels + rejected
 
 
-def annotate(checkpoint, images, out, samples: int = 1, route_mode: str = "auto", refine_mode: str = "fixed",
+def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mode: str = "auto", refine_mode: str = "fixed",
              overlays: bool = False, shard: tuple[int, int] = (0, 1), fallback: str | None = None,
              device: str = "auto", batch_size: int = 8, seed: int = 0, problems: Problems | None = None,
              progress: bool = True) -> dict:
@@ -212,6 +244,10 @@ def annotate(checkpoint, images, out, samples: int = 1, route_mode: str = "auto"
     samples : int
         1: one deterministic generation; K > 1: K stochastic generations
         (dropout on), clustered and ranked.
+    views : int
+        1-8: the generator also runs on that many symmetries of each crop
+        (:data:`~pix2grasp.generators.views.VIEW_ORDER`), mapped back; all
+        ``samples * views`` outputs vote.
     route_mode : {'auto', 'translate', 'keep'}
     refine_mode : {'fixed', 'measured'}
     overlays : bool
@@ -232,7 +268,12 @@ def annotate(checkpoint, images, out, samples: int = 1, route_mode: str = "auto"
     from tqdm import tqdm
 
     from ..generators.inference import Pix2PixModel, list_images
+    from ..generators.views import VIEW_ORDER, VIEWS
 
+    if not 1 <= views <= VIEWS:
+        raise ValueError(f"views must be in 1..{VIEWS}, got {views}")
+    if samples < 1:
+        raise ValueError(f"samples must be at least 1, got {samples}")
     problems = problems if problems is not None else Problems()
     i_shard, n_shard = shard
     if not (0 <= i_shard < n_shard):
@@ -247,8 +288,8 @@ def annotate(checkpoint, images, out, samples: int = 1, route_mode: str = "auto"
     bar = tqdm(total=len(todo), desc="annotate", unit="img", disable=not progress)
     for start in range(0, len(todo), batch_size):
         batch, imgs, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems)
-        gens = [model.generate(nets, stochastic=samples > 1, seed=seed + k) for k in range(samples)] if nets \
-            else []
+        gens = [model.generate(nets, stochastic=samples > 1, seed=seed + k, view=v)
+                for k in range(samples) for v in VIEW_ORDER[:views]] if nets else []
         for j, (f, img, crop) in enumerate(zip(batch, imgs, crops)):
             labels = label_image(img, [g[j] for g in gens], model.style, crop, route_mode=route_mode,
                                  refine_mode=refine_mode, median_h=cfg.median_h, median_w=cfg.median_w,

@@ -20,10 +20,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..datasets.crop import SquareCrop
-from ..datasets.geometry import params_to_corners
+from ..datasets.geometry import corners_to_params, params_to_corners
 from ..datasets.metric import evaluate_rectangles
 from ..datasets.objects import object_shape
-from .extraction import extract_pose
+from ..generators.drawing import RectangleStyle
+from .annotate import extract_candidates, vote
 from .routing import geometric_grasp, refine, route, translate_to_centroid
 
 __all__ = ["grasp_scores"]
@@ -34,8 +35,9 @@ def grasp_scores(fake: np.ndarray, val, index, cfg) -> dict:
 
     Parameters
     ----------
-    fake : ndarray, shape (N, S, S, 3), uint8
-        Generator outputs for ``val.A[index]``.
+    fake : ndarray, shape (N, S, S, 3) or (N, V, S, S, 3), uint8
+        Generator outputs for ``val.A[index]``; with V views (or samples) per
+        image, their rectangles vote as in ``annotate``.
     val : PairData
         Validation pairs (inputs, masks, manifest rows with crop boxes and ground truth).
     index : array_like of int, shape (N,)
@@ -45,9 +47,14 @@ def grasp_scores(fake: np.ndarray, val, index, cfg) -> dict:
     Returns
     -------
     dict
-        ``accuracy``, ``accuracy_raw``, ``accuracy_refined``, ``baseline_accuracy``, ``reject_rate``, ``images``.
+        ``accuracy``, ``accuracy_raw``, ``accuracy_refined``, ``baseline_accuracy``, ``reject_rate``
+        (images none of whose outputs gave a rectangle), ``images``.
     """
+    fake = np.asarray(fake)
+    if fake.ndim == 4:
+        fake = fake[:, None]
     style = cfg.style
+    rect_style = RectangleStyle.from_dict(style)
     preds = {"raw": [], "refined": [], "pipeline": [], "baseline": []}
     gt, gt_ids = [], []
     rejected = 0
@@ -60,10 +67,9 @@ def grasp_scores(fake: np.ndarray, val, index, cfg) -> dict:
         gt_ids += [image_id] * len(g)
         mask = val.mask[i] > 127
         shape = object_shape(mask)
-        e = extract_pose(fake[k], original=val.A[i], plate_color=tuple(style["plate_color"]),
-                         opening_color=tuple(style["opening_color"]), thickness=style["thickness"])
-        if e.ok:
-            params = e.params[None]
+        corners, scores, _ = extract_candidates(fake[k], val.A[i], rect_style)
+        if len(corners):
+            params = vote(corners_to_params(corners), scores)[0][0][None]
             preds["raw"].append((image_id, crop.to_source(params_to_corners(params))))
             sized = refine(params, "fixed", h=cfg.median_h, w=cfg.median_w)
             preds["refined"].append((image_id, crop.to_source(params_to_corners(sized))))

@@ -1,7 +1,8 @@
 """Batched Pix2Pix inference over images of any size, with the checkpoint's crop policy.
 
 Eval mode by default; ``stochastic`` keeps dropout on (the paper's noise)
-and draws several samples per image, each from its own seed.
+and draws several samples per image, each from its own seed; ``views`` runs
+the generator on up to eight symmetries of each crop (:mod:`.views`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from ..datasets.tables import write_table
 from .drawing import RectangleStyle
 from .pairs import crop_for
 from .training import TrainConfig, build_models, load_checkpoint, resolve_device, to_uint8
+from .views import VIEW_ORDER, VIEWS, undo_view_tensor, view_tensor
 
 __all__ = ["Pix2PixModel", "list_images", "generate_folder"]
 
@@ -117,8 +119,23 @@ class Pix2PixModel:
         return kept, images, crops, inputs, nets
 
     @torch.no_grad()
-    def generate(self, net_inputs: list[np.ndarray], stochastic: bool = False, seed: int = 0) -> np.ndarray:
-        """Generated crops (N, S, S, 3) uint8 for network inputs from :meth:`prepare` (each (S, S, C) uint8)."""
+    def generate(self, net_inputs: list[np.ndarray], stochastic: bool = False, seed: int = 0,
+                 view: int = 0) -> np.ndarray:
+        """Generated crops for network inputs from :meth:`prepare`.
+
+        Parameters
+        ----------
+        net_inputs : list of ndarray, shape (S, S, C), uint8
+        stochastic : bool
+            Dropout on, seeded by ``seed``.
+        view : int
+            0-7: run the generator on that symmetry of the inputs (:mod:`.views`)
+            and map its output back, so every view's rectangle is in the crop's frame.
+
+        Returns
+        -------
+        ndarray, shape (N, S, S, 3), uint8
+        """
         x = torch.from_numpy(np.stack(net_inputs)).permute(0, 3, 1, 2).float().to(self.device) / 127.5 - 1
         if stochastic:
             torch.manual_seed(seed)
@@ -126,18 +143,20 @@ class Pix2PixModel:
                 if isinstance(m, torch.nn.Dropout):
                     m.train()
         try:
-            return to_uint8(self.G(x))
+            return to_uint8(undo_view_tensor(self.G(view_tensor(x, view)), view))
         finally:
             self.G.eval()
 
 
 def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = "auto", stochastic: bool = False,
-                    samples: int = 1, seed: int = 0, problems: Problems | None = None, progress: bool = True) -> dict:
+                    samples: int = 1, seed: int = 0, views: int = 1, problems: Problems | None = None,
+                    progress: bool = True) -> dict:
     """Generate rectangles for every image of a folder.
 
-    Writes ``OUT/fake/<stem>.png`` (``<stem>_<k>.png`` per sample when
-    stochastic), ``OUT/input/<stem>.png`` (the crop fed in) and
-    ``OUT/generated.parquet`` (image, crop box, sample, output file), so
+    Writes ``OUT/fake/<stem>.png`` (``<stem>_<k>.png`` per output when
+    stochastic or with ``views`` > 1; every view mapped back to the crop's
+    frame), ``OUT/input/<stem>.png`` (the crop fed in) and
+    ``OUT/generated.parquet`` (image, crop box, sample, view, output file), so
     that ``extract OUT/fake ... --inputs OUT/input`` reads the rectangles back
     (in crop pixels; the crop boxes map them to the images).
 
@@ -151,6 +170,8 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
     problems = problems if problems is not None else Problems()
     if samples < 1:
         raise ValueError("samples must be at least 1")
+    if not 1 <= views <= VIEWS:
+        raise ValueError(f"views must be in 1..{VIEWS}")
     model = Pix2PixModel(checkpoint, device)
     files = list_images(images)
     out = Path(out)
@@ -159,15 +180,16 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
     bar = tqdm(total=len(files), desc="generate", unit="img", disable=not progress)
     for start in range(0, len(files), batch_size):
         batch, _, crops, inputs, nets = model.read_batch(files[start : start + batch_size], problems)
-        for k in range(n_samples):
-            fakes = model.generate(nets, stochastic, seed + k) if nets else []
+        outputs = [(k, v) for k in range(n_samples) for v in VIEW_ORDER[:views]]
+        for n, (k, v) in enumerate(outputs):
+            fakes = model.generate(nets, stochastic, seed + k, view=v) if nets else []
             for f, c, a, fake in zip(batch, crops, inputs, fakes):
-                name = f"fake/{f.stem}_{k}.png" if stochastic else f"fake/{f.stem}.png"
+                name = f"fake/{f.stem}_{n}.png" if len(outputs) > 1 or stochastic else f"fake/{f.stem}.png"
                 write_rgb(out / name, fake)
-                if k == 0:
+                if n == 0:
                     write_rgb(out / "input" / f"{f.stem}.png", a)
-                rows.append({"image": str(f), "output": name, "sample": k, "crop_x0": c.x0, "crop_y0": c.y0,
-                             "crop_size": c.size, "size": c.out})
+                rows.append({"image": str(f), "output": name, "sample": k, "view": v, "crop_x0": c.x0,
+                             "crop_y0": c.y0, "crop_size": c.size, "size": c.out})
         bar.update(len(files[start : start + batch_size]))
     bar.close()
     write_table(out / "generated.parquet", pa.Table.from_pylist(rows) if rows else pa.table({"image": []}),

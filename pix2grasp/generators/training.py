@@ -36,11 +36,12 @@ from torch import nn
 
 from ..datasets.files import atomic_path
 from ..datasets.geometry import affine
-from ..datasets.images import read_rgb
+from ..datasets.images import read_rgb, write_rgb
 from ..datasets.problems import InputError
 from ..datasets.tables import write_table
-from .drawing import RectangleStyle, draw_rectangles
+from .drawing import RectangleStyle, contact_sheet, draw_rectangles
 from .networks import define_D, define_G
+from .views import VIEW_ORDER, undo_view_tensor, view_image, view_matrix, view_tensor
 
 __all__ = ["TrainConfig", "PairData", "train", "load_checkpoint", "save_checkpoint", "resolve_device", "CHECKPOINT_FORMAT"]
 
@@ -57,7 +58,10 @@ class TrainConfig:
     paper's U-Net output) or ``layer`` (paint only the rectangle layer);
     ``mask_channel``: the object mask as a fourth input channel;
     ``edge_weight``: extra L1 weight on the rectangle's pixels; ``best_of`` = K > 0: the L1
-    loss is taken against the nearest of up to K positives of the image, not one fixed target.
+    loss is taken against the nearest of up to K positives of the image, not one fixed target;
+    ``rotate``: a random quarter turn of each pair on top of the flip, so that every view of
+    :mod:`.views` is seen in training; ``val_views``: the views validation generates and votes
+    over, as ``annotate --views`` does.
     """
 
     steps: int = 100_000
@@ -79,6 +83,8 @@ class TrainConfig:
     label_smoothing: float = 0.0
     jitter: float = 30 / 256
     flip: bool = True
+    rotate: bool = False
+    val_views: int = 8
     seed: int = 0
     amp: bool = False
     val_images: int = 64
@@ -143,8 +149,8 @@ class PairData:
         return len(self.rows)
 
     def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
-              mask_channel: bool, alternatives: int = 0):
-        """Augmented tensors in [-1, 1]: jitter-crop and flip A and the rectangles, then draw B.
+              mask_channel: bool, alternatives: int = 0, rotate: bool = False):
+        """Augmented tensors in [-1, 1]: jitter-crop, flip (and turn) A and the rectangles, then draw B.
 
         Returns
         -------
@@ -172,6 +178,10 @@ class PairData:
             if flip and rng.random() < 0.5:
                 a, m = a[:, ::-1], m[:, ::-1]
                 rects = affine(rects, [[-1, 0, s], [0, 1, 0]])
+            if rotate:
+                k = int(rng.integers(0, 4))
+                a, m = view_image(a, k), view_image(m[..., None], k)[..., 0]
+                rects = affine(rects, view_matrix(k, s))
             c, others = rects[:1], rects[1:]
             b = draw_rectangles(a, c, style)
             if alternatives:
@@ -273,7 +283,8 @@ def train(
         A folder from :func:`~.pairs.make_pairs`.
     run : str or Path
         The run folder: ``config.json``, ``checkpoints/step_XXXXXXX.pt``,
-        ``latest.pt``, ``best.pt``, ``metrics.parquet``.
+        ``latest.pt``, ``best.pt``, ``metrics.parquet``, and ``samples/step_XXXXXXX.png``
+        (validation inputs beside the generator's outputs, at each save).
     config : TrainConfig
         Crop, size, style and medians are taken from the pairs.
     device : str
@@ -364,7 +375,7 @@ def train(
     while step < target:
         rng = np.random.default_rng([cfg.seed, step, rank])
         index = rng.integers(0, len(data), cfg.batch_size)
-        batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of)
+        batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of, cfg.rotate)
         a, b = batch[0].to(dev), batch[1].to(dev)
         b_all = batch[2].to(dev) if cfg.best_of else None
         if dev.type == "cuda":
@@ -413,7 +424,9 @@ def train(
             if rank == 0:
                 g_plain = G.module if hasattr(G, "module") else G
                 d_plain = D.module if hasattr(D, "module") else D
-                metrics = validate(g_plain, val, cfg, dev, score_fn)
+                metrics, sheet = validate(g_plain, val, cfg, dev, score_fn)
+                if sheet is not None:
+                    write_rgb(run / "samples" / f"step_{step:07d}.png", sheet)
                 metrics.update({"step": step, **losses, "seconds": time.perf_counter() - t0})
                 _append_metrics(run / "metrics.parquet", metrics)
                 key = metrics.get("accuracy", -metrics["val_l1"])
@@ -473,9 +486,20 @@ def to_uint8(t: torch.Tensor) -> np.ndarray:
 
 
 def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=None) -> dict:
-    """Validation L1 on one pair per val image, and ``score_fn``'s grasp metrics on the same images."""
+    """Validation L1 on one pair per val image, and ``score_fn``'s grasp metrics on the same images.
+
+    ``val_l1`` is against the pair's own rectangle, ``val_l1_nearest`` against the
+    nearest positive of the image (what the best-of loss trains for). ``score_fn``
+    gets the generator's outputs on ``cfg.val_views`` views, mapped back, (N, V, S, S, 3).
+
+    Returns
+    -------
+    metrics : dict
+    sheet : ndarray (H, W, 3) uint8 or None
+        Input | output side by side for the first 16 images (what ``run/samples/`` keeps).
+    """
     if len(val) == 0:
-        return {"val_l1": float("nan")}
+        return {"val_l1": float("nan")}, None
     firsts = {}
     for i, r in enumerate(val.rows):
         firsts.setdefault(r["image_id"], i)
@@ -483,11 +507,17 @@ def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=Non
     style = RectangleStyle.from_dict(cfg.style)
     G.eval()
     a = val.inputs(index, cfg.mask_channel).to(device)
-    fake = generate_batch(G, a)
-    b = torch.stack([torch.from_numpy(draw_rectangles(val.A[i], val.corners[i : i + 1], style)) for i in index])
-    b = b.permute(0, 3, 1, 2).float().to(device) / 127.5 - 1
-    metrics = {"val_l1": float((fake - b).abs().mean())}
+    views = [undo_view_tensor(generate_batch(G, view_tensor(a, k)), k) for k in VIEW_ORDER[: max(cfg.val_views, 1)]]
+    fake = views[0]
+    to_t = lambda x: torch.from_numpy(x).permute(2, 0, 1).float().to(device) / 127.5 - 1  # noqa: E731
+    b = torch.stack([to_t(draw_rectangles(val.A[i], val.corners[i : i + 1], style)) for i in index])
+    nearest = [min(float((fake[j] - to_t(draw_rectangles(val.A[i], p[None], style))).abs().mean())
+                   for p in val.positives[i]) for j, i in enumerate(index)]
+    metrics = {"val_l1": float((fake - b).abs().mean()), "val_l1_nearest": float(np.mean(nearest))}
+    out = to_uint8(fake)
     if score_fn is not None:
-        metrics.update(score_fn(to_uint8(fake), val, index, cfg))
+        metrics.update(score_fn(np.stack([out] + [to_uint8(v) for v in views[1:]], axis=1), val, index, cfg))
     G.train()
-    return metrics
+    sheet = contact_sheet([np.concatenate([val.A[i], o], axis=1) for i, o in zip(index[:16], out)], columns=4,
+                          captions=[val.rows[i]["image_id"] for i in index[:16]], tile=2 * val.size)
+    return metrics, sheet

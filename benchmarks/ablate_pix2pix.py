@@ -1,0 +1,155 @@
+"""Ablation of the Pix2Pix recipe on one data set and one budget (issue 4).
+
+Every configuration trains from the same pairs for the same number of steps and the
+same batch size, and its *final* checkpoint (not the best one, so that no
+selection on the held-out objects flatters it) is scored on every held-out
+image (the pairs' ``val`` split, split by object) with the rectangle metric:
+
+* ``views 1`` - one generation per image, as the paper did;
+* ``views 8`` - the generator run on the eight symmetries of the crop, outputs voting;
+
+each as ``raw`` (the rectangle as drawn), ``refined`` (median size) and
+``pipeline`` (what ``annotate`` writes: regular objects moved to the
+centroid), beside the geometric baseline. Images the generator left without a
+rectangle count as wrong.
+
+Run:
+    python benchmarks/ablate_pix2pix.py --scenes 800 --steps 3000 --out /tmp/ablation
+    python benchmarks/ablate_pix2pix.py --dataset CORNELL --folds 'a,b;c;d' --crop-size 200 --out /tmp/real
+
+With ``--folds`` every fold holds out its objects (ids from the dataset's
+``z.txt``) and trains on the rest; scores are pooled over all held-out images.
+"""
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pix2grasp.annotator.scoring import grasp_scores
+from pix2grasp.generators.training import PairData, TrainConfig, load_checkpoint, build_models, train, to_uint8
+from pix2grasp.generators.training import generate_batch
+from pix2grasp.generators.views import VIEW_ORDER, undo_view_tensor, view_tensor
+
+BASE = dict(head="layer", mask_channel=True, edge_weight=10.0, best_of=6, lambda_l1=1000.0)
+CONFIGS = {
+    "paper": dict(head="image", mask_channel=False, edge_weight=0.0, best_of=0, lambda_l1=100.0),
+    "layer": dict(head="layer", mask_channel=False, edge_weight=0.0, best_of=0, lambda_l1=100.0),
+    "layer+mask": dict(head="layer", mask_channel=True, edge_weight=0.0, best_of=0, lambda_l1=100.0),
+    "layer+mask+edge": dict(head="layer", mask_channel=True, edge_weight=10.0, best_of=0, lambda_l1=100.0),
+    "+best-of": dict(head="layer", mask_channel=True, edge_weight=10.0, best_of=6, lambda_l1=100.0),
+    "+L1x1000": dict(BASE),
+    "+L1x1000 lsgan": dict(BASE, gan_mode="lsgan"),
+    "+L1x1000 smooth": dict(BASE, label_smoothing=0.1),
+    "+L1x1000 ngf32": dict(BASE, ngf=32),
+    "+rotate": dict(BASE, rotate=True),
+}
+
+
+def score_final(run: Path, pairs: Path, views: int) -> dict:
+    """Grasp scores of ``run/latest.pt`` on every val image with ``views`` views voting."""
+    state = load_checkpoint(run / "latest.pt")
+    cfg = TrainConfig.from_dict(state["config"])
+    G, _ = build_models(cfg, "cpu")
+    G.load_state_dict(state["generator"])
+    G.eval()
+    val = PairData(pairs, "val")
+    firsts = {}
+    for i, r in enumerate(val.rows):
+        firsts.setdefault(r["image_id"], i)
+    index = np.array(sorted(firsts.values()))
+    a = val.inputs(index, cfg.mask_channel)
+    fake = np.stack([to_uint8(undo_view_tensor(generate_batch(G, view_tensor(a, k)), k))
+                     for k in VIEW_ORDER[:views]], axis=1)
+    return grasp_scores(fake, val, index, cfg)
+
+
+def refold(pairs: Path, out: Path, val_objects: set) -> Path:
+    """A copy of ``pairs`` (images linked, not copied) whose ``val`` split is exactly ``val_objects``."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(pairs / "pairs.parquet")
+    split = pa.array(["val" if o in val_objects else "train" for o in table.column("object_id").to_pylist()])
+    table = table.set_column(table.column_names.index("split"), "split", split)
+    out.mkdir(parents=True, exist_ok=True)
+    for sub in ("train", "val", "test", "masks"):
+        if (pairs / sub).exists() and not (out / sub).exists():
+            (out / sub).symlink_to((pairs / sub).resolve())
+    pq.write_table(table.replace_schema_metadata(table.schema.metadata), out / "pairs.parquet")
+    return out
+
+
+def pooled(rows: list) -> dict:
+    """Accuracies of several folds pooled over their images."""
+    n = sum(r["images"] for r in rows)
+    keys = [k for k in rows[0] if isinstance(rows[0][k], float)]
+    return {"images": n, **{k: sum(r[k] * r["images"] for r in rows) / n for k in keys}}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", required=True, type=Path)
+    ap.add_argument("--scenes", type=int, default=800, help="Synthetic scenes to make when --dataset is not given.")
+    ap.add_argument("--scene-seed", type=int, default=7)
+    ap.add_argument("--dataset", type=Path, help="A Cornell-format dataset instead of synthetic scenes.")
+    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--batch-size", type=int, default=4)
+    ap.add_argument("--size", type=int, default=128)
+    ap.add_argument("--crop-size", type=int, default=160)
+    ap.add_argument("--ngf", type=int, default=16)
+    ap.add_argument("--val-fraction", type=float, default=0.1)
+    ap.add_argument("--configs", nargs="*", default=list(CONFIGS))
+    ap.add_argument("--folds", help="Object ids held out per fold, e.g. 'a,b;c;d,e' (with --dataset): each fold "
+                                    "trains on the other objects; results are pooled over all held-out images.")
+    args = ap.parse_args()
+    torch.set_num_threads(2)
+    from pix2grasp.generators.pairs import make_pairs
+    from pix2grasp.generators.scenes import generate_scenes
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    pairs = args.out / "pairs"
+    if not (pairs / "pairs.parquet").is_file():
+        data = args.dataset
+        if data is None:
+            data = args.out / "scenes"
+            generate_scenes(data, args.scenes, seed=args.scene_seed, camera="anukul", workers=2, progress=False)
+        s = make_pairs(data, pairs, size=args.size, crop="object", crop_size=args.crop_size, split="object",
+                       val_fraction=0.0 if args.folds else args.val_fraction, seed=0, progress=False)
+        print("pairs:", s["pairs"], flush=True)
+    folds = [pairs] if not args.folds else [
+        refold(pairs, args.out / f"pairs_fold{i}", set(group.split(","))) for i, group in enumerate(args.folds.split(";"))]
+    results_path = args.out / "results.jsonl"
+    for name in args.configs:
+        row = {"config": name, "steps": args.steps, "train_seconds": 0.0}
+        for views in (1, 8):
+            per_fold = []
+            for i, fold in enumerate(folds):
+                overrides = dict(CONFIGS[name])
+                cfg = TrainConfig(steps=args.steps, save_every=max(args.steps // 3, 1), patch=70,
+                                  ngf=overrides.pop("ngf", args.ngf), ndf=16, batch_size=args.batch_size,
+                                  val_images=10_000, **overrides)
+                run = args.out / ("run_" + name.replace("+", "").replace(" ", "_") + (f"_fold{i}" if args.folds else ""))
+                if views == 1:
+                    t0 = time.perf_counter()
+                    train(fold, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
+                    row["train_seconds"] += round(time.perf_counter() - t0, 1)
+                per_fold.append(score_final(run, fold, views))
+            s = pooled(per_fold)
+            row.update({f"v{views}_{k}": s[k] for k in ("accuracy_raw", "accuracy_refined", "accuracy", "reject_rate")})
+            row["baseline"] = s["baseline_accuracy"]
+            row["images"] = s["images"]
+        with results_path.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+        print(f"{name:18s} {row['train_seconds']:5.0f} s  views1: raw {row['v1_accuracy_raw']:.3f} refined "
+              f"{row['v1_accuracy_refined']:.3f} pipeline {row['v1_accuracy']:.3f} reject {row['v1_reject_rate']:.3f} | "
+              f"views8: raw {row['v8_accuracy_raw']:.3f} refined {row['v8_accuracy_refined']:.3f} pipeline "
+              f"{row['v8_accuracy']:.3f} reject {row['v8_reject_rate']:.3f} | baseline {row['baseline']:.3f} "
+              f"({row['images']} images)", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,67 @@
+import numpy as np
+import pytest
+import torch
+
+from pix2grasp.annotator.extraction import extract_pose
+from pix2grasp.datasets.geometry import affine, angle_difference, params_to_corners
+from pix2grasp.generators.drawing import RectangleStyle, draw_rectangles
+from pix2grasp.generators.training import PairData
+from pix2grasp.generators.views import VIEW_ORDER, VIEWS, undo_view, undo_view_tensor, view_image, view_matrix, view_tensor
+
+
+def test_views_are_the_eight_distinct_symmetries_and_invert():
+    rng = np.random.default_rng(0)
+    x = rng.integers(0, 255, (2, 9, 9, 3), dtype=np.uint8)
+    seen = set()
+    for k in range(VIEWS):
+        v = view_image(x, k)
+        seen.add(v.tobytes())
+        assert np.array_equal(undo_view(v, k), x)
+        t = torch.from_numpy(x).permute(0, 3, 1, 2)
+        assert torch.equal(view_tensor(t, k).permute(0, 2, 3, 1), torch.from_numpy(v))
+        assert torch.equal(undo_view_tensor(view_tensor(t, k), k), t)
+    assert len(seen) == VIEWS and sorted(VIEW_ORDER) == list(range(VIEWS))
+    with pytest.raises(ValueError, match="view must be"):
+        view_image(x, 8)
+
+
+@pytest.mark.parametrize("k", range(VIEWS))
+def test_rectangles_move_with_the_view(k):
+    s = 96
+    a = np.full((s, s, 3), 200, np.uint8)
+    params = np.array([30.0, 40.0, 0.5, 10.0, 30.0])
+    rect = params_to_corners(params)
+    viewed = view_image(draw_rectangles(a, rect), k)
+    e = extract_pose(viewed, view_image(a, k))
+    moved = affine(rect, view_matrix(k, s))[0]
+    assert e.ok
+    assert np.abs(e.params[:2] - moved.mean(axis=0)).max() < 1.0
+    expected = np.arctan2(*(moved[1] - moved[0])[::-1])
+    assert np.degrees(angle_difference(e.params[2], expected)) < 3.0
+
+
+def test_training_turns_keep_image_mask_and_rectangles_together():
+    s = 64
+    data = PairData.__new__(PairData)
+    data.size = s
+    data.A = np.full((1, s, s, 3), 210, np.uint8)
+    data.A[0, 10:22, 36:56] = (160, 40, 40)  # the object, off centre so that every turn moves it
+    data.mask = np.zeros((1, s, s), np.uint8)
+    data.mask[0, 10:22, 36:56] = 255
+    data.corners = params_to_corners(np.array([[46.0, 16.0, 0.0, 8.0, 30.0]]))
+    data.positives = [data.corners.copy()]
+    turns = set()
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        a, b, b_all = data.batch([0], rng, RectangleStyle(), jitter=0.0, flip=True, mask_channel=True,
+                                 alternatives=2, rotate=True)
+        rgb = ((a[0, :3].permute(1, 2, 0).numpy() + 1) * 127.5).round()
+        mask = a[0, 3].numpy() > 0
+        assert np.array_equal(mask, rgb[..., 1] < 100)  # the mask turned with the image
+        assert torch.equal(b_all[0, 0], b[0])  # the best-of targets turned with it
+        drawn = (b[0] - a[0, :3]).abs().amax(0).numpy() > 0.05
+        ys, xs = np.nonzero(drawn)
+        oy, ox = np.nonzero(mask)
+        assert abs(xs.mean() - ox.mean()) < 2 and abs(ys.mean() - oy.mean()) < 2  # the rectangle is on the object
+        turns.add((round(ox.mean()), round(oy.mean())))
+    assert len(turns) >= 4  # several distinct views were drawn
