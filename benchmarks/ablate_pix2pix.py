@@ -5,8 +5,10 @@ same batch size, and its *final* checkpoint (not the best one, so that no
 selection on the held-out objects flatters it) is scored on every held-out
 image (the pairs' ``val`` split, split by object) with the rectangle metric:
 
-* ``views 1`` - one generation per image, as the paper did;
-* ``views 8`` - the generator run on the eight symmetries of the crop, outputs voting;
+* ``v1`` - one generation per image, as the paper did;
+* ``v8`` - the generator run on the eight symmetries of the crop, outputs voting;
+* ``v1f``, ``v8f`` - the same with marks that have no readable outline read as
+  filled patches (``extract_pose(filled=True)``, what ``annotate`` does);
 
 each as ``raw`` (the rectangle as drawn), ``refined`` (median size) and
 ``pipeline`` (what ``annotate`` writes: regular objects moved to the
@@ -49,7 +51,7 @@ CONFIGS = {
 }
 
 
-def score_final(run: Path, pairs: Path, views: int) -> dict:
+def score_final(run: Path, pairs: Path, views: int, filled: bool = True) -> dict:
     """Grasp scores of ``run/latest.pt`` on every val image with ``views`` views voting."""
     state = load_checkpoint(run / "latest.pt")
     cfg = TrainConfig.from_dict(state["config"])
@@ -64,7 +66,7 @@ def score_final(run: Path, pairs: Path, views: int) -> dict:
     a = val.inputs(index, cfg.mask_channel)
     fake = np.stack([to_uint8(undo_view_tensor(generate_batch(G, view_tensor(a, k)), k))
                      for k in VIEW_ORDER[:views]], axis=1)
-    return grasp_scores(fake, val, index, cfg)
+    return grasp_scores(fake, val, index, cfg, filled=filled)
 
 
 def refold(pairs: Path, out: Path, val_objects: set) -> Path:
@@ -125,7 +127,8 @@ def main():
     results_path = args.out / "results.jsonl"
     for name in args.configs:
         row = {"config": name, "steps": args.steps, "train_seconds": 0.0}
-        for views in (1, 8):
+        for views, filled in ((1, False), (8, False), (1, True), (8, True)):
+            tag = f"v{views}{'f' if filled else ''}"
             per_fold = []
             for i, fold in enumerate(folds):
                 overrides = dict(CONFIGS[name])
@@ -133,22 +136,21 @@ def main():
                                   ngf=overrides.pop("ngf", args.ngf), ndf=16, batch_size=args.batch_size,
                                   val_images=10_000, **overrides)
                 run = args.out / ("run_" + name.replace("+", "").replace(" ", "_") + (f"_fold{i}" if args.folds else ""))
-                if views == 1:
+                if tag == "v1":
                     t0 = time.perf_counter()
                     train(fold, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
                     row["train_seconds"] += round(time.perf_counter() - t0, 1)
-                per_fold.append(score_final(run, fold, views))
+                per_fold.append(score_final(run, fold, views, filled))
             s = pooled(per_fold)
-            row.update({f"v{views}_{k}": s[k] for k in ("accuracy_raw", "accuracy_refined", "accuracy", "reject_rate")})
+            row.update({f"{tag}_{k}": s[k] for k in ("accuracy_raw", "accuracy_refined", "accuracy", "reject_rate")})
             row["baseline"] = s["baseline_accuracy"]
             row["images"] = s["images"]
         with results_path.open("a") as f:
             f.write(json.dumps(row) + "\n")
-        print(f"{name:18s} {row['train_seconds']:5.0f} s  views1: raw {row['v1_accuracy_raw']:.3f} refined "
-              f"{row['v1_accuracy_refined']:.3f} pipeline {row['v1_accuracy']:.3f} reject {row['v1_reject_rate']:.3f} | "
-              f"views8: raw {row['v8_accuracy_raw']:.3f} refined {row['v8_accuracy_refined']:.3f} pipeline "
-              f"{row['v8_accuracy']:.3f} reject {row['v8_reject_rate']:.3f} | baseline {row['baseline']:.3f} "
-              f"({row['images']} images)", flush=True)
+        print(f"{name:18s} {row['train_seconds']:5.0f} s  " + " | ".join(
+            f"{tag}: {row[tag + '_accuracy']:.3f} (raw {row[tag + '_accuracy_raw']:.3f}, reject {row[tag + '_reject_rate']:.3f})"
+            for tag in ("v1", "v8", "v1f", "v8f")) + f" | baseline {row['baseline']:.3f} ({row['images']} images)",
+              flush=True)
 
 
 if __name__ == "__main__":

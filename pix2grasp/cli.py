@@ -237,13 +237,14 @@ def generate(checkpoint, images, out, batch_size, device, stochastic, samples, v
 @click.argument("out", type=click.Path())
 @click.option("--inputs", type=click.Path(), default=None, help="The same images without rectangles.")
 @click.option("--thickness", default=2.0, show_default=True, help="Line width the rectangles were drawn with.")
-def extract(generated, out, inputs, thickness):
+@click.option("--filled", is_flag=True, help="Read marks with no readable outline as filled patches (generator output).")
+def extract(generated, out, inputs, thickness, filled):
     """Read the rectangles drawn in GENERATED images into Cornell labels in OUT."""
     from .annotator.annotate import extract_folder
 
     problems = Problems(echo=lambda line: click.echo(line, err=True))
     try:
-        s = extract_folder(generated, out, inputs, thickness, problems=problems)
+        s = extract_folder(generated, out, inputs, thickness, filled=filled, problems=problems)
     except (InputError, ValueError) as err:
         _fail(err)
     click.echo(f"{s['images']} images: {s['labels']} labels; " + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()))

@@ -26,11 +26,11 @@ class DemoConfig:
     """Sizes of a demo run. ``quick()`` is the small one."""
 
     scenes: int = 700
-    steps: int = 5000
+    steps: int = 4000
     save_every: int = 500
     size: int = 128
     crop_size: int = 160
-    ngf: int = 16
+    ngf: int = 32
     ndf: int = 16
     batch_size: int = 4
     workers: int = 2
@@ -208,8 +208,11 @@ def _metrics_plot(out: Path) -> str:
 
     m = pq.read_table(path).to_pydict()
     fig, ax = plt.subplots(1, 2, figsize=(9, 3))
-    ax[0].plot(m["step"], m["val_l1"], "o-")
+    ax[0].plot(m["step"], m["val_l1"], "o-", label="to the pair's rectangle")
+    if "val_l1_nearest" in m:
+        ax[0].plot(m["step"], m["val_l1_nearest"], "o-", label="to the nearest positive")
     ax[0].set_title("validation L1")
+    ax[0].legend(fontsize=8)
     for k in ("accuracy", "accuracy_refined", "accuracy_raw", "baseline_accuracy"):
         if k in m:
             ax[1].plot(m["step"], m[k], "o-", label=k)
@@ -221,7 +224,10 @@ def _metrics_plot(out: Path) -> str:
     fig.tight_layout()
     fig.savefig(out / "training.png", dpi=100)
     plt.close(fig)
-    return '<img src="training.png">'
+    sheets = sorted((out / "run" / "samples").glob("step_*.png"))
+    last = (f'<p>Validation inputs and what the generator drew at the last save ({sheets[-1].stem}):</p>'
+            f'<img src="run/samples/{sheets[-1].name}" width="1024">') if sheets else ""
+    return '<img src="training.png">' + last
 
 
 def _write_index(out: Path, summary: dict) -> None:

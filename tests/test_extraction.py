@@ -132,3 +132,22 @@ def test_translation_refinement_and_baseline():
     g = geometric_grasp(object_shape(mask), h=12)
     assert np.degrees(angle_difference(g[2], np.pi / 2)) < 1  # opening across the minor axis
     assert g[:2] == pytest.approx([50, 50], abs=0.6)
+
+
+def test_a_filled_mark_is_read_by_its_moments_only_when_asked():
+    from pix2grasp.annotator.extraction import read_filled_mark
+
+    img = np.full((128, 128, 3), 190, np.uint8)
+    img[40:90, 50:80] = (120, 30, 60)  # the object
+    truth = np.array([64.0, 66.0, 0.6, 12.0, 36.0])
+    painted = img.copy()
+    cv2.fillPoly(painted, [np.round(params_to_corners(truth)[0]).astype(np.int32)], (255, 255, 0))
+    assert extract_pose(painted, img).status != "ok"  # Algorithm 1 needs plate edges
+    e = extract_pose(painted, img, filled=True)
+    assert e.ok and e.details["mark"] == "filled" and e.score <= 0.25
+    assert np.abs(e.params[:2] - truth[:2]).max() < 1.0
+    assert np.degrees(angle_difference(e.params[2], truth[2])) < 3.0
+    assert e.params[3:] == pytest.approx(truth[3:], rel=0.15)
+    assert read_filled_mark(img, img).status == "no_plate_pixels"  # nothing painted
+    outline = extract_pose(draw_rectangles(img, params_to_corners(truth)), img, filled=True)
+    assert outline.ok and "mark" not in outline.details  # outlines still go through Algorithm 1

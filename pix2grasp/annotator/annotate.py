@@ -52,7 +52,8 @@ def _rows(image_rel, image_id, params, status, score, source, route_name, rect_i
 
 
 def extract_folder(generated, out, inputs=None, thickness: float = 2.0, plate_color=(0, 255, 0),
-                   opening_color=(255, 255, 0), problems: Problems | None = None, progress: bool = True) -> dict:
+                   opening_color=(255, 255, 0), filled: bool = False, problems: Problems | None = None,
+                   progress: bool = True) -> dict:
     """Poses from images that already carry drawn rectangles (no model).
 
     Parameters
@@ -64,6 +65,8 @@ def extract_folder(generated, out, inputs=None, thickness: float = 2.0, plate_co
     inputs : str or Path, optional
         The same images without rectangles (matched by file name): their own
         green and yellow pixels are ignored.
+    filled : bool
+        Read marks with no readable outline as filled patches (generator output).
 
     Returns
     -------
@@ -88,7 +91,7 @@ def extract_folder(generated, out, inputs=None, thickness: float = 2.0, plate_co
         if original is not None and original.shape != img.shape:
             problems.add(f, f"input image size {original.shape[:2]} differs from {img.shape[:2]}", kind="size mismatch")
             original = None
-        e = extract_pose(img, original, plate_color, opening_color, thickness)
+        e = extract_pose(img, original, plate_color, opening_color, thickness, filled=filled)
         statuses[e.status] = statuses.get(e.status, 0) + 1
         image_id = image_id_for_image(f.name)
         rel = f.relative_to(Path(generated)).as_posix()
@@ -135,7 +138,7 @@ def cluster_candidates(params: np.ndarray, scores: np.ndarray, distance: float, 
     return clusters
 
 
-def extract_candidates(candidates, original, style):
+def extract_candidates(candidates, original, style, filled: bool = True):
     """Rectangles read from several generated crops of one input (samples, views).
 
     Parameters
@@ -145,18 +148,21 @@ def extract_candidates(candidates, original, style):
     original : ndarray, shape (S, S, 3), uint8
         The crop that was fed in (its own plate-coloured pixels are ignored).
     style : RectangleStyle
+    filled : bool
+        Read a mark with no readable outline as a filled patch (see ``extract_pose``).
 
     Returns
     -------
     corners : ndarray, shape (M, 4, 2), float64
-        The extracted rectangles (crop pixels), M <= len(candidates).
+        The extracted rectangles (crop pixels), M <= len(candidates); outlines, or
+        filled marks where no outline can be read (``extract_pose(filled=True)``).
     scores : ndarray, shape (M,)
     rejected : list of str
         The status of each candidate whose extraction failed.
     """
     corners, scores, rejected = [], [], []
     for cand in candidates:
-        e = extract_pose(cand, original, style.plate_color, style.opening_color, style.thickness)
+        e = extract_pose(cand, original, style.plate_color, style.opening_color, style.thickness, filled=filled)
         if e.ok:
             corners.append(e.corners)
             scores.append(e.score)

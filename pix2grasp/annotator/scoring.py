@@ -30,7 +30,7 @@ from .routing import geometric_grasp, refine, route, translate_to_centroid
 __all__ = ["grasp_scores"]
 
 
-def grasp_scores(fake: np.ndarray, val, index, cfg) -> dict:
+def grasp_scores(fake: np.ndarray, val, index, cfg, filled: bool = True) -> dict:
     """Rectangle-metric scores of generated crops (see the module notes).
 
     Parameters
@@ -43,6 +43,8 @@ def grasp_scores(fake: np.ndarray, val, index, cfg) -> dict:
     index : array_like of int, shape (N,)
     cfg : TrainConfig
         Colours, thickness and the median plate size.
+    filled : bool
+        Also read marks with no readable outline as filled patches, as ``annotate`` does.
 
     Returns
     -------
@@ -67,7 +69,7 @@ def grasp_scores(fake: np.ndarray, val, index, cfg) -> dict:
         gt_ids += [image_id] * len(g)
         mask = val.mask[i] > 127
         shape = object_shape(mask)
-        corners, scores, _ = extract_candidates(fake[k], val.A[i], rect_style)
+        corners, scores, _ = extract_candidates(fake[k], val.A[i], rect_style, filled=filled)
         if len(corners):
             params = vote(corners_to_params(corners), scores)[0][0][None]
             preds["raw"].append((image_id, crop.to_source(params_to_corners(params))))
