@@ -16,7 +16,7 @@ def test_the_whole_pipeline_end_to_end(tmp_path):
     assert st["calibrate"]["position_error"] < 0.005
     assert st["check"]["labels"] >= 0
     index = (tmp_path / "demo" / "index.html").read_text()
-    for link in ("scenes/preview.png", "annotate/index.html", "check/report.html", "training.png"):
+    for link in ("scenes/preview.png", "annotate/index.html", "check/report.html", "training.png", "run/samples/step_"):
         assert link in index
     assert json.loads((tmp_path / "demo" / "summary.json").read_text())["stages"]["scenes"]["images"] == 16
     assert any(line.startswith("[check]") for line in lines)
