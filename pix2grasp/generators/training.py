@@ -485,7 +485,7 @@ def to_uint8(t: torch.Tensor) -> np.ndarray:
     return ((t.clamp(-1, 1) + 1) * 127.5).round().byte().permute(0, 2, 3, 1).cpu().numpy()
 
 
-def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=None) -> dict:
+def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=None) -> tuple[dict, np.ndarray | None]:
     """Validation L1 on one pair per val image, and ``score_fn``'s grasp metrics on the same images.
 
     ``val_l1`` is against the pair's own rectangle, ``val_l1_nearest`` against the
@@ -507,8 +507,7 @@ def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=Non
     style = RectangleStyle.from_dict(cfg.style)
     G.eval()
     a = val.inputs(index, cfg.mask_channel).to(device)
-    views = [undo_view_tensor(generate_batch(G, view_tensor(a, k)), k) for k in VIEW_ORDER[: max(cfg.val_views, 1)]]
-    fake = views[0]
+    fake = generate_batch(G, a)
     to_t = lambda x: torch.from_numpy(x).permute(2, 0, 1).float().to(device) / 127.5 - 1  # noqa: E731
     b = torch.stack([to_t(draw_rectangles(val.A[i], val.corners[i : i + 1], style)) for i in index])
     nearest = [min(float((fake[j] - to_t(draw_rectangles(val.A[i], p[None], style))).abs().mean())
@@ -516,7 +515,10 @@ def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=Non
     metrics = {"val_l1": float((fake - b).abs().mean()), "val_l1_nearest": float(np.mean(nearest))}
     out = to_uint8(fake)
     if score_fn is not None:
-        metrics.update(score_fn(np.stack([out] + [to_uint8(v) for v in views[1:]], axis=1), val, index, cfg))
+        # Views as uint8 as soon as they are made: at 256 px, eight float copies of the batch are large.
+        views = [out] + [to_uint8(undo_view_tensor(generate_batch(G, view_tensor(a, k)), k))
+                         for k in VIEW_ORDER[1 : max(cfg.val_views, 1)]]
+        metrics.update(score_fn(np.stack(views, axis=1), val, index, cfg))
     G.train()
     sheet = contact_sheet([np.concatenate([val.A[i], o], axis=1) for i, o in zip(index[:16], out)], columns=4,
                           captions=[val.rows[i]["image_id"] for i in index[:16]], tile=2 * val.size)
