@@ -34,11 +34,12 @@ import torch
 from pix2grasp.annotator.scoring import grasp_scores
 from pix2grasp.generators.training import PairData, TrainConfig, load_checkpoint, build_models, train, to_uint8
 from pix2grasp.generators.training import generate_batch
+from pix2grasp.generators.recipes import PAPER_RECIPE, RECIPE
 from pix2grasp.generators.views import VIEW_ORDER, undo_view_tensor, view_tensor
 
-BASE = dict(head="layer", mask_channel=True, edge_weight=10.0, best_of=6, lambda_l1=1000.0)
+BASE = dict(RECIPE)
 CONFIGS = {
-    "paper": dict(head="image", mask_channel=False, edge_weight=0.0, best_of=0, lambda_l1=100.0),
+    "paper": dict(PAPER_RECIPE),
     "layer": dict(head="layer", mask_channel=False, edge_weight=0.0, best_of=0, lambda_l1=100.0),
     "layer+mask": dict(head="layer", mask_channel=True, edge_weight=0.0, best_of=0, lambda_l1=100.0),
     "layer+mask+edge": dict(head="layer", mask_channel=True, edge_weight=10.0, best_of=0, lambda_l1=100.0),

@@ -8,6 +8,7 @@ import sys
 import click
 
 from .datasets.problems import InputError, Problems
+from .generators.recipes import PAPER_RECIPE, RECIPE
 
 
 def _fail(err: Exception) -> None:
@@ -167,13 +168,13 @@ def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fr
 @click.option("--batch-size", default=1, show_default=True)
 @click.option("--lr", default=2e-4, show_default=True)
 @click.option("--gan-mode", type=click.Choice(["vanilla", "lsgan"]), default="vanilla", show_default=True)
-@click.option("--lambda-l1", default=1000.0, show_default=True, help="Weight of the L1 term (the paper: 100).")
-@click.option("--head", type=click.Choice(["image", "layer"]), default="layer", show_default=True,
+@click.option("--lambda-l1", default=RECIPE["lambda_l1"], show_default=True, help="Weight of the L1 term (the paper: 100).")
+@click.option("--head", type=click.Choice(["image", "layer"]), default=RECIPE["head"], show_default=True,
               help="'image': the paper's U-Net output; 'layer': paint only the rectangle layer over A.")
-@click.option("--mask-channel/--no-mask-channel", default=True, show_default=True,
+@click.option("--mask-channel/--no-mask-channel", default=RECIPE["mask_channel"], show_default=True,
               help="Feed the object mask as a fourth input channel.")
-@click.option("--edge-weight", default=10.0, show_default=True, help="Extra L1 weight on the rectangle's pixels.")
-@click.option("--best-of", default=6, show_default=True,
+@click.option("--edge-weight", default=RECIPE["edge_weight"], show_default=True, help="Extra L1 weight on the rectangle's pixels.")
+@click.option("--best-of", default=RECIPE["best_of"], show_default=True,
               help="L1 against the nearest of up to K positives of the image (0: the pair's own only).")
 @click.option("--rotate/--no-rotate", default=False, show_default=True,
               help="Random quarter turns on top of the flip (all eight views of the crop in training).")
@@ -191,12 +192,10 @@ def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, ga
     from .generators.training import TrainConfig
     from .generators.training import train as train_
 
-    if paper:
-        head, mask_channel, edge_weight, best_of, lambda_l1 = "image", False, 0.0, 0, 100.0
+    recipe = PAPER_RECIPE if paper else {"head": head, "mask_channel": mask_channel, "edge_weight": edge_weight,
+                                         "best_of": best_of, "lambda_l1": lambda_l1}
     cfg = TrainConfig(steps=steps, save_every=save_every, patch=int(patch), ngf=ngf, ndf=ndf, batch_size=batch_size,
-                      lr=lr, gan_mode=gan_mode, lambda_l1=lambda_l1, head=head, mask_channel=mask_channel,
-                      edge_weight=edge_weight, best_of=best_of, rotate=rotate, val_views=val_views, amp=amp,
-                      seed=seed)
+                      lr=lr, gan_mode=gan_mode, rotate=rotate, val_views=val_views, amp=amp, seed=seed, **recipe)
     try:
         s = train_(pairs_dir, run, cfg, device=device, resume=resume, score_fn=grasp_scores)
     except (InputError, ValueError) as err:

@@ -82,6 +82,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     from .datasets.geometry import params_to_corners
     from .datasets.problems import InputError, Problems
     from .generators.pairs import make_pairs
+    from .generators.recipes import RECIPE
     from .generators.scenes import generate_scenes
     from .generators.training import TrainConfig, train
     from .robot_check.report import check_labels
@@ -108,8 +109,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
                                               progress=progress))
     if checkpoint is None:
         tcfg = TrainConfig(steps=cfg.steps, save_every=cfg.save_every, patch=70, ngf=cfg.ngf, ndf=cfg.ndf,
-                           batch_size=cfg.batch_size, head="layer", mask_channel=True, edge_weight=10.0,
-                           best_of=6, lambda_l1=1000.0, val_images=64, seed=cfg.seed)
+                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed, **RECIPE)
         stage("train", lambda: train(out / "pairs", out / "run", tcfg, device="auto", resume=True,
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"

@@ -54,8 +54,9 @@ class TrainConfig:
     """Everything a run needs and a checkpoint records.
 
     ``size``, ``crop``, ``crop_size``, ``style``, ``median_h`` and ``median_w`` come
-    from the pairs; the rest are training choices. ``head``: ``image`` (the
-    paper's U-Net output) or ``layer`` (paint only the rectangle layer);
+    from the pairs; the rest are training choices. The field defaults are the
+    reference code's; the recipes of :mod:`.recipes` set the loss and head fields.
+    ``head``: ``image`` (the paper's U-Net output) or ``layer`` (paint only the rectangle layer);
     ``mask_channel``: the object mask as a fourth input channel;
     ``edge_weight``: extra L1 weight on the rectangle's pixels; ``best_of`` = K > 0: the L1
     loss is taken against the nearest of up to K positives of the image, not one fixed target;
