@@ -274,10 +274,9 @@ def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mo
     from tqdm import tqdm
 
     from ..generators.inference import Pix2PixModel, list_images
-    from ..generators.views import VIEW_ORDER, VIEWS
+    from ..generators.views import first_views
 
-    if not 1 <= views <= VIEWS:
-        raise ValueError(f"views must be in 1..{VIEWS}, got {views}")
+    view_list = first_views(views)
     if samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
     problems = problems if problems is not None else Problems()
@@ -295,7 +294,7 @@ def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mo
     for start in range(0, len(todo), batch_size):
         batch, imgs, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems)
         gens = [model.generate(nets, stochastic=samples > 1, seed=seed + k, view=v)
-                for k in range(samples) for v in VIEW_ORDER[:views]] if nets else []
+                for k in range(samples) for v in view_list] if nets else []
         for j, (f, img, crop) in enumerate(zip(batch, imgs, crops)):
             labels = label_image(img, [g[j] for g in gens], model.style, crop, route_mode=route_mode,
                                  refine_mode=refine_mode, median_h=cfg.median_h, median_w=cfg.median_w,

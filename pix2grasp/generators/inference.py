@@ -23,7 +23,7 @@ from ..datasets.tables import write_table
 from .drawing import RectangleStyle
 from .pairs import crop_for
 from .training import TrainConfig, build_models, load_checkpoint, resolve_device, to_uint8
-from .views import VIEW_ORDER, VIEWS, undo_view_tensor, view_tensor
+from .views import first_views, undo_view_tensor, view_tensor
 
 __all__ = ["Pix2PixModel", "list_images", "generate_folder"]
 
@@ -170,8 +170,7 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
     problems = problems if problems is not None else Problems()
     if samples < 1:
         raise ValueError("samples must be at least 1")
-    if not 1 <= views <= VIEWS:
-        raise ValueError(f"views must be in 1..{VIEWS}")
+    view_list = first_views(views)
     model = Pix2PixModel(checkpoint, device)
     files = list_images(images)
     out = Path(out)
@@ -180,7 +179,7 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
     bar = tqdm(total=len(files), desc="generate", unit="img", disable=not progress)
     for start in range(0, len(files), batch_size):
         batch, _, crops, inputs, nets = model.read_batch(files[start : start + batch_size], problems)
-        outputs = [(k, v) for k in range(n_samples) for v in VIEW_ORDER[:views]]
+        outputs = [(k, v) for k in range(n_samples) for v in view_list]
         for n, (k, v) in enumerate(outputs):
             fakes = model.generate(nets, stochastic, seed + k, view=v) if nets else []
             for f, c, a, fake in zip(batch, crops, inputs, fakes):

@@ -41,7 +41,7 @@ from ..datasets.problems import InputError
 from ..datasets.tables import write_table
 from .drawing import RectangleStyle, contact_sheet, draw_rectangles
 from .networks import define_D, define_G
-from .views import VIEW_ORDER, undo_view_tensor, view_image, view_matrix, view_tensor
+from .views import first_views, undo_view_tensor, view_image, view_matrix, view_tensor
 
 __all__ = ["TrainConfig", "PairData", "train", "load_checkpoint", "save_checkpoint", "resolve_device", "CHECKPOINT_FORMAT"]
 
@@ -518,7 +518,7 @@ def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=Non
     if score_fn is not None:
         # Views as uint8 as soon as they are made: at 256 px, eight float copies of the batch are large.
         views = [out] + [to_uint8(undo_view_tensor(generate_batch(G, view_tensor(a, k)), k))
-                         for k in VIEW_ORDER[1 : max(cfg.val_views, 1)]]
+                         for k in first_views(max(cfg.val_views, 1))[1:]]
         metrics.update(score_fn(np.stack(views, axis=1), val, index, cfg))
     G.train()
     sheet = contact_sheet([np.concatenate([val.A[i], o], axis=1) for i, o in zip(index[:16], out)], columns=4,

@@ -17,12 +17,30 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-__all__ = ["VIEWS", "VIEW_ORDER", "view_image", "undo_view", "view_tensor", "undo_view_tensor", "view_matrix"]
+__all__ = ["VIEWS", "VIEW_ORDER", "first_views", "view_image", "undo_view", "view_tensor", "undo_view_tensor", "view_matrix"]
 
 VIEWS = 8
 # The first V views voted over with V < 8: the identity and its mirror (what flip-only training
 # has seen) first, then the half turn and its mirror, then the quarter turns.
 VIEW_ORDER = (0, 4, 2, 6, 1, 5, 3, 7)
+
+
+def first_views(n: int) -> tuple[int, ...]:
+    """The views that ``n`` views vote over: the first ``n`` of :data:`VIEW_ORDER`.
+
+    Raises
+    ------
+    ValueError
+        ``n`` outside 1..8.
+
+    Examples
+    --------
+    >>> first_views(2)
+    (0, 4)
+    """
+    if not 1 <= n <= VIEWS:
+        raise ValueError(f"views must be in 1..{VIEWS}, got {n}")
+    return VIEW_ORDER[:n]
 
 
 def _check(k: int) -> int:
