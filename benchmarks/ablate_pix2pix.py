@@ -32,10 +32,9 @@ import numpy as np
 import torch
 
 from pix2grasp.annotator.scoring import grasp_scores
-from pix2grasp.generators.training import PairData, TrainConfig, load_checkpoint, build_models, train, to_uint8
-from pix2grasp.generators.training import generate_batch
 from pix2grasp.generators.recipes import PAPER_RECIPE, RECIPE
-from pix2grasp.generators.views import VIEW_ORDER, undo_view_tensor, view_tensor
+from pix2grasp.generators.training import PairData, TrainConfig, build_models, generate_view, load_checkpoint, train
+from pix2grasp.generators.views import VIEWS, first_views
 
 BASE = dict(RECIPE)
 CONFIGS = {
@@ -51,23 +50,31 @@ CONFIGS = {
     "+rotate": dict(BASE, rotate=True),
 }
 
+# Tag -> (views voting, filled marks read).
+SCORINGS = {"v1": (1, False), "v8": (8, False), "v1f": (1, True), "v8f": (8, True)}
 
-def score_final(run: Path, pairs: Path, views: int, filled: bool = True) -> dict:
-    """Grasp scores of ``run/latest.pt`` on every val image with ``views`` views voting."""
+
+def final_outputs(run: Path, pairs: Path):
+    """``run/latest.pt`` on the eight views of every val image, turned back.
+
+    Returns
+    -------
+    fake : ndarray, shape (N, 8, S, S, 3), uint8
+        View 0 (the crop as it is) first, so ``fake[:, :1]`` is one plain generation.
+    val, index, cfg
+        What :func:`~pix2grasp.annotator.scoring.grasp_scores` needs with it.
+    """
     state = load_checkpoint(run / "latest.pt")
     cfg = TrainConfig.from_dict(state["config"])
     G, _ = build_models(cfg, "cpu")
     G.load_state_dict(state["generator"])
     G.eval()
     val = PairData(pairs, "val")
-    firsts = {}
-    for i, r in enumerate(val.rows):
-        firsts.setdefault(r["image_id"], i)
-    index = np.array(sorted(firsts.values()))
+    index = val.first_per_image()
     a = val.inputs(index, cfg.mask_channel)
-    fake = np.stack([to_uint8(undo_view_tensor(generate_batch(G, view_tensor(a, k)), k))
-                     for k in VIEW_ORDER[:views]], axis=1)
-    return grasp_scores(fake, val, index, cfg, filled=filled)
+    with torch.no_grad():
+        fake = np.stack([generate_view(G, a, k) for k in first_views(VIEWS)], axis=1)
+    return fake, val, index, cfg
 
 
 def refold(pairs: Path, out: Path, val_objects: set) -> Path:
@@ -128,20 +135,20 @@ def main():
     results_path = args.out / "results.jsonl"
     for name in args.configs:
         row = {"config": name, "steps": args.steps, "train_seconds": 0.0}
-        for views, filled in ((1, False), (8, False), (1, True), (8, True)):
-            tag = f"v{views}{'f' if filled else ''}"
-            per_fold = []
-            for i, fold in enumerate(folds):
-                overrides = dict(CONFIGS[name])
-                cfg = TrainConfig(steps=args.steps, save_every=max(args.steps // 3, 1), patch=70,
-                                  ngf=overrides.pop("ngf", args.ngf), ndf=16, batch_size=args.batch_size,
-                                  val_images=10_000, **overrides)
-                run = args.out / ("run_" + name.replace("+", "").replace(" ", "_") + (f"_fold{i}" if args.folds else ""))
-                if tag == "v1":
-                    t0 = time.perf_counter()
-                    train(fold, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
-                    row["train_seconds"] += round(time.perf_counter() - t0, 1)
-                per_fold.append(score_final(run, fold, views, filled))
+        scored = {tag: [] for tag in SCORINGS}
+        for i, fold in enumerate(folds):
+            overrides = dict(CONFIGS[name])
+            cfg = TrainConfig(steps=args.steps, save_every=max(args.steps // 3, 1), patch=70,
+                              ngf=overrides.pop("ngf", args.ngf), ndf=16, batch_size=args.batch_size,
+                              val_images=10_000, **overrides)
+            run = args.out / ("run_" + name.replace("+", "").replace(" ", "_") + (f"_fold{i}" if args.folds else ""))
+            t0 = time.perf_counter()
+            train(fold, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
+            row["train_seconds"] += round(time.perf_counter() - t0, 1)
+            fake, val, index, run_cfg = final_outputs(run, fold)
+            for tag, (views, filled) in SCORINGS.items():
+                scored[tag].append(grasp_scores(fake[:, :views], val, index, run_cfg, filled=filled))
+        for tag, per_fold in scored.items():
             s = pooled(per_fold)
             row.update({f"{tag}_{k}": s[k] for k in ("accuracy_raw", "accuracy_refined", "accuracy", "reject_rate")})
             row["baseline"] = s["baseline_accuracy"]
@@ -150,7 +157,7 @@ def main():
             f.write(json.dumps(row) + "\n")
         print(f"{name:18s} {row['train_seconds']:5.0f} s  " + " | ".join(
             f"{tag}: {row[tag + '_accuracy']:.3f} (raw {row[tag + '_accuracy_raw']:.3f}, reject {row[tag + '_reject_rate']:.3f})"
-            for tag in ("v1", "v8", "v1f", "v8f")) + f" | baseline {row['baseline']:.3f} ({row['images']} images)",
+            for tag in SCORINGS) + f" | baseline {row['baseline']:.3f} ({row['images']} images)",
               flush=True)
 
 

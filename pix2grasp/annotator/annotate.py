@@ -8,8 +8,9 @@ translation of regular objects to the centroid, and refinement of h and w.
 Candidates from all outputs are clustered by position and angle and ranked
 by how many agree, so one image can carry several labels, as Cornell's do.
 Voting over the eight views is the default: it is what lifts the generator
-above the geometric baseline (see ``benchmarks/ablate_pix2pix.py``). A candidate whose extraction failed
-is never a label; it stays in the Parquet with its status. With
+above the geometric baseline (see ``benchmarks/ablate_pix2pix.py``). A
+candidate whose extraction failed is never a label; it stays in the Parquet
+with its status. With
 ``fallback='geometric'`` an image without a usable candidate gets the
 geometric baseline instead (``source = geometric``).
 
@@ -235,10 +236,10 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     return labels + rejected
 
 
-def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mode: str = "auto", refine_mode: str = "fixed",
-             overlays: bool = False, shard: tuple[int, int] = (0, 1), fallback: str | None = None,
-             device: str = "auto", batch_size: int = 8, seed: int = 0, problems: Problems | None = None,
-             progress: bool = True) -> dict:
+def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mode: str = "auto",
+             refine_mode: str = "fixed", overlays: bool = False, shard: tuple[int, int] = (0, 1),
+             fallback: str | None = None, device: str = "auto", batch_size: int = 8, seed: int = 0,
+             problems: Problems | None = None, progress: bool = True) -> dict:
     """Label a folder of new object images with a trained model.
 
     Parameters

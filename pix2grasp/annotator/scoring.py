@@ -55,8 +55,7 @@ def grasp_scores(fake: np.ndarray, val, index, cfg, filled: bool = True) -> dict
     fake = np.asarray(fake)
     if fake.ndim == 4:
         fake = fake[:, None]
-    style = cfg.style
-    rect_style = RectangleStyle.from_dict(style)
+    style = RectangleStyle.from_dict(cfg.style)
     preds = {"raw": [], "refined": [], "pipeline": [], "baseline": []}
     gt, gt_ids = [], []
     rejected = 0
@@ -69,7 +68,7 @@ def grasp_scores(fake: np.ndarray, val, index, cfg, filled: bool = True) -> dict
         gt_ids += [image_id] * len(g)
         mask = val.mask[i] > 127
         shape = object_shape(mask)
-        corners, scores, _ = extract_candidates(fake[k], val.A[i], rect_style, filled=filled)
+        corners, scores, _ = extract_candidates(fake[k], val.A[i], style, filled=filled)
         if len(corners):
             params = vote(corners_to_params(corners), scores)[0][0][None]
             preds["raw"].append((image_id, crop.to_source(params_to_corners(params))))

@@ -197,6 +197,13 @@ class PairData:
             return to_t(a_out), to_t(b_out), to_t(all_out)
         return to_t(a_out), to_t(b_out)
 
+    def first_per_image(self) -> np.ndarray:
+        """Indices (sorted) of each image's first pair: one pair per image, for validation."""
+        firsts = {}
+        for i, r in enumerate(self.rows):
+            firsts.setdefault(r["image_id"], i)
+        return np.array(sorted(firsts.values()), dtype=int)
+
     def inputs(self, index, mask_channel: bool) -> torch.Tensor:
         """Un-augmented A (with the mask channel when asked), (N, C, S, S) in [-1, 1]."""
         a = self.A[index]
@@ -481,6 +488,11 @@ def generate_batch(G: nn.Module, a: torch.Tensor, batch_size: int = 16) -> torch
     return torch.cat(out) if out else a[:, :3]
 
 
+def generate_view(G: nn.Module, a: torch.Tensor, k: int) -> np.ndarray:
+    """The generator's outputs on view ``k`` of inputs (N, C, S, S), turned back: (N, S, S, 3) uint8."""
+    return to_uint8(undo_view_tensor(generate_batch(G, view_tensor(a, k)), k))
+
+
 def to_uint8(t: torch.Tensor) -> np.ndarray:
     """(N, 3, S, S) in [-1, 1] to (N, S, S, 3) uint8."""
     return ((t.clamp(-1, 1) + 1) * 127.5).round().byte().permute(0, 2, 3, 1).cpu().numpy()
@@ -501,10 +513,7 @@ def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=Non
     """
     if len(val) == 0:
         return {"val_l1": float("nan")}, None
-    firsts = {}
-    for i, r in enumerate(val.rows):
-        firsts.setdefault(r["image_id"], i)
-    index = np.array(sorted(firsts.values()))[: cfg.val_images]
+    index = val.first_per_image()[: cfg.val_images]
     style = RectangleStyle.from_dict(cfg.style)
     G.eval()
     a = val.inputs(index, cfg.mask_channel).to(device)
@@ -517,8 +526,7 @@ def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=Non
     out = to_uint8(fake)
     if score_fn is not None:
         # Views as uint8 as soon as they are made: at 256 px, eight float copies of the batch are large.
-        views = [out] + [to_uint8(undo_view_tensor(generate_batch(G, view_tensor(a, k)), k))
-                         for k in first_views(max(cfg.val_views, 1))[1:]]
+        views = [out] + [generate_view(G, a, k) for k in first_views(max(cfg.val_views, 1))[1:]]
         metrics.update(score_fn(np.stack(views, axis=1), val, index, cfg))
     G.train()
     sheet = contact_sheet([np.concatenate([val.A[i], o], axis=1) for i, o in zip(index[:16], out)], columns=4,
