@@ -32,11 +32,12 @@ import numpy as np
 import torch
 
 from pix2grasp.annotator.scoring import grasp_scores
-from pix2grasp.generators.recipes import PAPER_RECIPE, RECIPE
+from pix2grasp.generators.recipes import PAPER_RECIPE
 from pix2grasp.generators.training import PairData, TrainConfig, build_models, generate_view, load_checkpoint, train
 from pix2grasp.generators.views import VIEWS, first_views
 
-BASE = dict(RECIPE)
+# The layer-head recipe the ablation grew up to, spelled out so that changing the default does not move it.
+BASE = dict(head="layer", mask_channel=True, edge_weight=10.0, best_of=6, lambda_l1=1000.0)
 CONFIGS = {
     "paper": dict(PAPER_RECIPE),
     "layer": dict(head="layer", mask_channel=False, edge_weight=0.0, best_of=0, lambda_l1=100.0),
@@ -48,6 +49,9 @@ CONFIGS = {
     "+L1x1000 smooth": dict(BASE, label_smoothing=0.1),
     "+L1x1000 ngf32": dict(BASE, ngf=32),
     "+rotate": dict(BASE, rotate=True),
+    "+region": dict(BASE, head="region"),
+    "+region ngf32": dict(BASE, head="region", ngf=32),
+    "+region ngf32 edge3": dict(BASE, head="region", ngf=32, edge_weight=3.0),
 }
 
 # Tag -> (views voting, filled marks read).

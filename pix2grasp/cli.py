@@ -8,7 +8,7 @@ import sys
 import click
 
 from .datasets.problems import InputError, Problems
-from .generators.recipes import PAPER_RECIPE, RECIPE
+from .generators.recipes import HEADS, PAPER_RECIPE, RECIPE
 
 
 def _fail(err: Exception) -> None:
@@ -169,8 +169,9 @@ def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fr
 @click.option("--lr", default=2e-4, show_default=True)
 @click.option("--gan-mode", type=click.Choice(["vanilla", "lsgan"]), default="vanilla", show_default=True)
 @click.option("--lambda-l1", default=RECIPE["lambda_l1"], show_default=True, help="Weight of the L1 term (the paper: 100).")
-@click.option("--head", type=click.Choice(["image", "layer"]), default=RECIPE["head"], show_default=True,
-              help="'image': the paper's U-Net output; 'layer': paint only the rectangle layer over A.")
+@click.option("--head", type=click.Choice(HEADS), default=RECIPE["head"], show_default=True,
+              help="'image': the paper's U-Net output; 'layer': paint only the rectangle layer over A; "
+                   "'region': paint the rectangle's region and draw its outline over A.")
 @click.option("--mask-channel/--no-mask-channel", default=RECIPE["mask_channel"], show_default=True,
               help="Feed the object mask as a fourth input channel.")
 @click.option("--edge-weight", default=RECIPE["edge_weight"], show_default=True, help="Extra L1 weight on the rectangle's pixels.")

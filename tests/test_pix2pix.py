@@ -29,6 +29,48 @@ def test_unet_shapes_and_dropout_blocks():
     assert layer(x).shape == (1, 3, 64, 64)
 
 
+class _FixedLayers(torch.nn.Module):
+    """A stand-in U-Net whose output is given: a square region, coloured as the opening edge."""
+
+    def __init__(self, size, box):
+        super().__init__()
+        out = -torch.ones(1, 3, size, size)
+        y0, y1, x0, x1 = box
+        out[:, 0, y0:y1, x0:x1] = 1  # the region
+        out[:, 1] = 1  # colour mix: all opening (yellow)
+        self.register_buffer("out", out)
+
+    def forward(self, x):
+        return self.out.expand(len(x), -1, -1, -1)
+
+
+def test_region_head_draws_the_outline_of_its_region_only():
+    g = define_G(32, 4, head="region", thickness=2)
+    g.unet = _FixedLayers(32, (8, 20, 10, 26))
+    a = torch.full((1, 3, 32, 32), -0.2)
+    out = g(a)[0]
+    painted = (out - a[0]).abs().amax(0) > 1e-6
+    yellow = torch.tensor([1.0, 1.0, -1.0]).view(3, 1, 1)
+    assert torch.allclose(out[:, painted], yellow.expand(3, 32, 32)[:, painted])
+    rows, cols = painted.any(1).nonzero().flatten(), painted.any(0).nonzero().flatten()
+    assert (rows.min(), rows.max(), cols.min(), cols.max()) == (7, 20, 9, 26)  # one pixel out, one in
+    assert not painted[10:18, 12:24].any() and not painted[:6].any()  # the inside and the outside untouched
+    image, layers = g(a, with_layers=True)
+    assert torch.equal(image, g(a)) and layers.shape == (1, 2, 32, 32)
+
+
+def test_region_head_trains_and_generates(tiny_pairs, tmp_path):
+    from pix2grasp.generators.inference import Pix2PixModel
+
+    s = train(tiny_pairs, tmp_path / "r", _cfg(head="region", mask_channel=True, edge_weight=10.0, best_of=2),
+              device="cpu", progress=False)
+    assert s["step"] == 6 and np.isfinite(s["loss_l1"]) and s["loss_l1"] > 0
+    model = Pix2PixModel(tmp_path / "r" / "latest.pt", device="cpu")
+    assert model.config.head == "region"
+    a = torch.zeros(1, 4, 64, 64)
+    assert model.G(a).shape == (1, 3, 64, 64)
+
+
 def _cfg(**kw):
     base = dict(steps=6, save_every=3, patch=16, ngf=4, ndf=4, batch_size=2, val_images=4, seed=3)
     base.update(kw)

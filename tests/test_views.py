@@ -53,15 +53,20 @@ def test_training_turns_keep_image_mask_and_rectangles_together():
     turns = set()
     for seed in range(12):
         rng = np.random.default_rng(seed)
-        a, b, b_all = data.batch([0], rng, RectangleStyle(), jitter=0.0, flip=True, mask_channel=True,
-                                 alternatives=2, rotate=True)
+        batch = data.batch([0], rng, RectangleStyle(), jitter=0.0, flip=True, mask_channel=True,
+                           alternatives=2, rotate=True, regions=True)
+        a, b = batch["a"], batch["b"]
+        assert batch["targets"].shape == (1, 2, 3, s, s) and batch["regions"].shape == (1, 2, 1, s, s)
         rgb = ((a[0, :3].permute(1, 2, 0).numpy() + 1) * 127.5).round()
         mask = a[0, 3].numpy() > 0
         assert np.array_equal(mask, rgb[..., 1] < 100)  # the mask turned with the image
-        assert torch.equal(b_all[0, 0], b[0])  # the best-of targets turned with it
+        assert torch.equal(batch["targets"][0, 0], b[0])  # the best-of targets turned with it
         drawn = (b[0] - a[0, :3]).abs().amax(0).numpy() > 0.05
         ys, xs = np.nonzero(drawn)
         oy, ox = np.nonzero(mask)
         assert abs(xs.mean() - ox.mean()) < 2 and abs(ys.mean() - oy.mean()) < 2  # the rectangle is on the object
+        ry, rx = np.nonzero(batch["regions"][0, 0, 0].numpy())
+        assert abs(rx.mean() - xs.mean()) < 1 and abs(ry.mean() - ys.mean()) < 1  # and so is its region
+        assert drawn[ry, rx].mean() < 0.8  # a filled region, not the outline
         turns.add((round(ox.mean()), round(oy.mean())))
     assert len(turns) >= 4  # several distinct views were drawn

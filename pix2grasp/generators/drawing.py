@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-__all__ = ["RectangleStyle", "DEFAULT_STYLE", "draw_rectangles", "contact_sheet"]
+__all__ = ["RectangleStyle", "DEFAULT_STYLE", "draw_rectangles", "fill_rectangles", "contact_sheet"]
 
 
 @dataclass(frozen=True)
@@ -67,20 +67,52 @@ def draw_rectangles(image: np.ndarray, corners, style: RectangleStyle = DEFAULT_
     >>> img = np.zeros((64, 64, 3), np.uint8)
     >>> out = draw_rectangles(img, [[[10, 10], [50, 10], [50, 30], [10, 30]]])
     >>> out[10, 30].tolist(), out[20, 50].tolist()
-    [[255, 255, 0], [0, 255, 0]]
+    ([255, 255, 0], [0, 255, 0])
     """
     out = np.ascontiguousarray(image.copy())
-    c = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
-    shift = 4  # sub-pixel endpoints: cv2 takes fixed-point coordinates with this many fractional bits
-    # pixel-corner coordinates to OpenCV's pixel-centre ones
-    pts = np.round((c - 0.5) * (1 << shift)).astype(np.int32)
+    pts = _cv2_points(corners)
     line_type = cv2.LINE_AA if antialias else cv2.LINE_8
     for p in pts:
         for a, b, color in ((1, 2, style.plate_color), (3, 0, style.plate_color),
                             (0, 1, style.opening_color), (2, 3, style.opening_color)):
             cv2.line(out, tuple(int(v) for v in p[a]), tuple(int(v) for v in p[b]), tuple(int(v) for v in color),
-                     style.thickness, line_type, shift)
+                     style.thickness, line_type, _SHIFT)
     return out
+
+
+def fill_rectangles(shape, corners) -> np.ndarray:
+    """The region the rectangles cover, rasterised as :func:`draw_rectangles` draws their outlines.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        (H, W) of the image.
+    corners : array_like, shape (N, 4, 2)
+        Cornell corner order, pixel-corner coordinates.
+
+    Returns
+    -------
+    region : ndarray, shape (H, W), uint8
+        1 inside any rectangle (edges included), 0 elsewhere.
+
+    Examples
+    --------
+    >>> int(fill_rectangles((8, 8), [[[2, 2], [6, 2], [6, 5], [2, 5]]]).sum())  # the 5 x 4 pixels the lines touch
+    20
+    """
+    region = np.zeros(shape[:2], np.uint8)
+    for p in _cv2_points(corners):
+        cv2.fillConvexPoly(region, p, 1, cv2.LINE_8, _SHIFT)
+    return region
+
+
+_SHIFT = 4  # sub-pixel endpoints: cv2 takes fixed-point coordinates with this many fractional bits
+
+
+def _cv2_points(corners) -> np.ndarray:
+    """Pixel-corner coordinates (N, 4, 2) as OpenCV's fixed-point pixel-centre ones, int32."""
+    c = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
+    return np.round((c - 0.5) * (1 << _SHIFT)).astype(np.int32)
 
 
 def contact_sheet(images, columns: int = 4, captions=None, tile: int = 256) -> np.ndarray:

@@ -15,7 +15,11 @@ reference's: unet_256 with ngf 64 has 54,413,955; D70 2,768,705, D16
 
 Beyond the reference, :class:`RectangleLayerGenerator` wraps a U-Net so
 that it predicts only the rectangle layer (an opacity and a colour mix of
-the two edge colours) composited over A, which removes input copying.
+the two edge colours) composited over A, which removes input copying. With
+``outline`` set (the ``region`` head) its opacity is not painted directly:
+the U-Net paints the rectangle's region and the layer is that region's
+outline, so that whatever the network is unsure of, it draws a closed,
+thin outline and never a solid patch.
 """
 
 from __future__ import annotations
@@ -25,10 +29,14 @@ import functools
 import torch
 from torch import nn
 
+from .recipes import HEADS
+
 __all__ = [
     "UnetSkipConnectionBlock",
     "UnetGenerator",
     "RectangleLayerGenerator",
+    "outline_of",
+    "HEADS",
     "NLayerDiscriminator",
     "PixelDiscriminator",
     "define_G",
@@ -118,27 +126,70 @@ class RectangleLayerGenerator(nn.Module):
     ``A * (1 - alpha) + colour(m) * alpha`` in [-1, 1]. The network cannot copy
     or damage the input, and its only job is where the lines go.
 
+    With ``outline = t`` the first channel is instead the rectangle's region
+    ``r`` in [0, 1] and ``alpha`` is :func:`outline_of` ``(r, t)``, so lines
+    are ``t`` pixels wide like the drawn targets.
+
     Parameters
     ----------
     unet : UnetGenerator
         With ``output_nc = 3``.
     plate_color, opening_color : tuple of int
         RGB in 0..255.
+    outline : int, optional
+        Line width in pixels of the region's outline; None paints ``alpha`` directly.
+
+    Examples
+    --------
+    >>> g = RectangleLayerGenerator(UnetGenerator(3, 3, 5, 8), outline=2)
+    >>> image, layers = g(torch.zeros(1, 3, 32, 32), with_layers=True)  # layers: region, colour mix
+    >>> image.shape, layers.shape
+    (torch.Size([1, 3, 32, 32]), torch.Size([1, 2, 32, 32]))
     """
 
-    def __init__(self, unet: UnetGenerator, plate_color=(0, 255, 0), opening_color=(255, 255, 0)):
+    def __init__(self, unet: UnetGenerator, plate_color=(0, 255, 0), opening_color=(255, 255, 0),
+                 outline: int | None = None):
         super().__init__()
         self.unet = unet
+        self.outline = outline
         self.register_buffer("plate", torch.tensor(plate_color, dtype=torch.float32).view(1, 3, 1, 1) / 127.5 - 1)
         self.register_buffer("opening", torch.tensor(opening_color, dtype=torch.float32).view(1, 3, 1, 1) / 127.5 - 1)
 
-    def forward(self, x):
+    def forward(self, x, with_layers: bool = False):
         out = self.unet(x)  # tanh output in [-1, 1]
-        alpha = (out[:, :1] + 1) / 2
-        mix = (out[:, 1:2] + 1) / 2
+        layers = (out[:, :2] + 1) / 2  # alpha (or the region) and the colour mix, in [0, 1]
+        first, mix = layers[:, :1], layers[:, 1:2]
+        alpha = first if self.outline is None else outline_of(first, self.outline)
         colour = self.plate * (1 - mix) + self.opening * mix
         rgb = x[:, :3]
-        return rgb * (1 - alpha) + colour * alpha
+        image = rgb * (1 - alpha) + colour * alpha
+        return (image, layers) if with_layers else image
+
+
+def outline_of(region: torch.Tensor, width: int) -> torch.Tensor:
+    """The morphological gradient of a soft region: dilation minus erosion, ``width`` pixels wide.
+
+    Parameters
+    ----------
+    region : Tensor, shape (N, 1, H, W), values in [0, 1]
+    width : int
+        Line width in pixels, split between the outside (``width // 2``) and the inside.
+
+    Returns
+    -------
+    outline : Tensor, shape (N, 1, H, W), values in [0, 1]
+        1 on the band where the region's boundary is, 0 where it is flat.
+
+    Examples
+    --------
+    >>> r = torch.zeros(1, 1, 8, 8); r[..., 2:6, 2:6] = 1
+    >>> outline_of(r, 2)[0, 0, 1:7, 4].tolist()
+    [1.0, 1.0, 0.0, 0.0, 1.0, 1.0]
+    """
+    out, inside = width // 2, width - width // 2
+    dilated = nn.functional.max_pool2d(region, 2 * out + 1, 1, out) if out else region
+    eroded = -nn.functional.max_pool2d(-region, 2 * inside + 1, 1, inside)
+    return dilated - eroded
 
 
 class NLayerDiscriminator(nn.Module):
@@ -212,13 +263,16 @@ def downsamplings_for(size: int) -> int:
 
 
 def define_G(size: int = 256, ngf: int = 64, input_nc: int = 3, head: str = "image", use_dropout: bool = True,
-             plate_color=(0, 255, 0), opening_color=(255, 255, 0)) -> nn.Module:
-    """The generator: ``head='image'`` is the paper's (and the reference's) U-Net; ``'layer'`` paints the rectangle layer."""
+             plate_color=(0, 255, 0), opening_color=(255, 255, 0), thickness: int = 2) -> nn.Module:
+    """The generator: ``head='image'`` is the paper's (and the reference's) U-Net; ``'layer'`` paints the
+    rectangle layer; ``'region'`` paints the rectangle's region and draws its outline ``thickness`` px wide."""
+    if head not in HEADS:
+        raise ValueError(f"generator head must be one of {', '.join(HEADS)}, got {head!r}")
     unet = UnetGenerator(input_nc, 3, downsamplings_for(size), ngf, use_dropout=use_dropout)
-    net = unet if head == "image" else RectangleLayerGenerator(unet, plate_color, opening_color)
-    if head not in ("image", "layer"):
-        raise ValueError(f"generator head must be 'image' or 'layer', got {head!r}")
-    return init_weights(net)
+    if head == "image":
+        return init_weights(unet)
+    return init_weights(RectangleLayerGenerator(unet, plate_color, opening_color,
+                                                thickness if head == "region" else None))
 
 
 def define_D(patch: int = 70, ndf: int = 64, input_nc: int = 6) -> nn.Module:

@@ -9,5 +9,6 @@ L1 x 100 against one target. Kept free of torch so the command line can read
 its defaults without loading it.
 """
 
+HEADS = ("image", "layer", "region")
 RECIPE = {"head": "layer", "mask_channel": True, "edge_weight": 10.0, "best_of": 6, "lambda_l1": 1000.0}
 PAPER_RECIPE = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "best_of": 0, "lambda_l1": 100.0}

@@ -39,7 +39,7 @@ from ..datasets.geometry import affine
 from ..datasets.images import read_rgb, write_rgb
 from ..datasets.problems import InputError
 from ..datasets.tables import write_table
-from .drawing import RectangleStyle, contact_sheet, draw_rectangles
+from .drawing import RectangleStyle, contact_sheet, draw_rectangles, fill_rectangles
 from .networks import define_D, define_G
 from .views import first_views, undo_view_tensor, view_image, view_matrix, view_tensor
 
@@ -56,7 +56,9 @@ class TrainConfig:
     ``size``, ``crop``, ``crop_size``, ``style``, ``median_h`` and ``median_w`` come
     from the pairs; the rest are training choices. The field defaults are the
     reference code's; the recipes of :mod:`.recipes` set the loss and head fields.
-    ``head``: ``image`` (the paper's U-Net output) or ``layer`` (paint only the rectangle layer);
+    ``head``: ``image`` (the paper's U-Net output), ``layer`` (paint only the rectangle layer) or
+    ``region`` (paint the rectangle's region, drawn as its outline; the L1 is then on the region
+    and the edge colours, not on the image);
     ``mask_channel``: the object mask as a fourth input channel;
     ``edge_weight``: extra L1 weight on the rectangle's pixels; ``best_of`` = K > 0: the L1
     loss is taken against the nearest of up to K positives of the image, not one fixed target;
@@ -150,21 +152,22 @@ class PairData:
         return len(self.rows)
 
     def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
-              mask_channel: bool, alternatives: int = 0, rotate: bool = False):
+              mask_channel: bool, alternatives: int = 0, rotate: bool = False, regions: bool = False) -> dict:
         """Augmented tensors in [-1, 1]: jitter-crop, flip (and turn) A and the rectangles, then draw B.
 
         Returns
         -------
-        a : (N, C, S, S)
-        b : (N, 3, S, S)
-            A with the pair's rectangle.
-        b_all : (N, K, 3, S, S), only when ``alternatives`` = K > 0
-            A with each of up to K positives of the pair's image (the pair's own first,
-            repeated to fill), for the best-of L1 loss.
+        batch : dict
+            ``a`` (N, C, S, S); ``b`` (N, 3, S, S), A with the pair's rectangle;
+            ``targets`` (N, K, 3, S, S), A with each of K = max(``alternatives``, 1)
+            positives of the pair's image (the pair's own first, repeated to fill),
+            for the best-of L1 loss; with ``regions``, ``regions`` (N, K, 1, S, S),
+            the targets' rectangles filled, in [0, 1].
         """
         s = self.size
+        k = max(alternatives, 1)
         load = int(round(s * (1 + jitter)))
-        a_out, b_out, all_out = [], [], []
+        out = {"a": [], "targets": [], "regions": []}
         for i in index:
             a, m = self.A[i], self.mask[i]
             # The pair's rectangle first, then the alternatives: one stack, moved together.
@@ -180,22 +183,22 @@ class PairData:
                 a, m = a[:, ::-1], m[:, ::-1]
                 rects = affine(rects, [[-1, 0, s], [0, 1, 0]])
             if rotate:
-                k = int(rng.integers(0, 4))
-                a, m = view_image(a, k), view_image(m[..., None], k)[..., 0]
-                rects = affine(rects, view_matrix(k, s))
-            c, others = rects[:1], rects[1:]
-            b = draw_rectangles(a, c, style)
-            if alternatives:
-                targets = [b] + [draw_rectangles(a, o[None], style) for o in others]
-                all_out.append(np.stack((targets * alternatives)[:alternatives]))
+                q = int(rng.integers(0, 4))
+                a, m = view_image(a, q), view_image(m[..., None], q)[..., 0]
+                rects = affine(rects, view_matrix(q, s))
+            rects = (list(rects[:1]) + list(rects[1:]) * k)[:k]
+            out["targets"].append(np.stack([draw_rectangles(a, r[None], style) for r in rects]))
+            if regions:
+                out["regions"].append(np.stack([fill_rectangles((s, s), r[None])[..., None] for r in rects]))
             if mask_channel:
                 a = np.concatenate([a, m[..., None]], axis=2)
-            a_out.append(np.ascontiguousarray(a))
-            b_out.append(b)
+            out["a"].append(np.ascontiguousarray(a))
         to_t = lambda x: torch.from_numpy(np.stack(x)).float().movedim(-1, -3) / 127.5 - 1  # noqa: E731
-        if alternatives:
-            return to_t(a_out), to_t(b_out), to_t(all_out)
-        return to_t(a_out), to_t(b_out)
+        batch = {"a": to_t(out["a"]), "targets": to_t(out["targets"])}
+        batch["b"] = batch["targets"][:, 0]
+        if regions:
+            batch["regions"] = torch.from_numpy(np.stack(out["regions"])).float().movedim(-1, -3)
+        return batch
 
     def first_per_image(self) -> np.ndarray:
         """Indices (sorted) of each image's first pair: one pair per image, for validation."""
@@ -263,14 +266,43 @@ def build_models(cfg: TrainConfig, device):
     style = RectangleStyle.from_dict(cfg.style)
     in_nc = 4 if cfg.mask_channel else 3
     G = define_G(cfg.size, cfg.ngf, in_nc, cfg.head, plate_color=style.plate_color,
-                 opening_color=style.opening_color).to(device)
+                 opening_color=style.opening_color, thickness=style.thickness).to(device)
     D = define_D(cfg.patch, cfg.ndf, in_nc + 3).to(device)
     return G, D
 
 
 def _edge_weights(b_real: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-    """1 where B differs from A (the drawn rectangle), 0 elsewhere, (N, 1, S, S)."""
-    return ((b_real - a[:, :3]).abs().amax(dim=1, keepdim=True) > 0.05).float()
+    """1 where B differs from A (the drawn rectangle), 0 elsewhere: (..., 1, S, S) for B (..., 3, S, S)."""
+    return ((b_real - a[..., :3, :, :]).abs().amax(dim=-3, keepdim=True) > 0.05).float()
+
+
+def _region_l1(layers: torch.Tensor, regions: torch.Tensor, targets: torch.Tensor, a: torch.Tensor,
+               edge_weight: float) -> torch.Tensor:
+    """The region head's L1 to each of K targets, (N, K).
+
+    The region layer against the filled rectangle, and the colour mix, on the target's lines only,
+    against which edge it is (1 opening, 0 plate); both edge-weighted, since a rectangle and its lines
+    are rare pixels. The image itself is not compared: its L1 would pay the head for painting inside
+    its outline wherever a line might be, which it learns to do with a textured region.
+
+    Parameters
+    ----------
+    layers : (N, 2, S, S)
+        Region and colour mix in [0, 1].
+    regions : (N, K, 1, S, S)
+        The targets' rectangles filled, 0 or 1.
+    targets : (N, K, 3, S, S)
+        A with each target drawn, in [-1, 1].
+    a : (N, C, S, S)
+        The inputs.
+    edge_weight : float
+    """
+    region, mix = layers[:, None, :1], layers[:, None, 1:2]
+    lines = _edge_weights(targets, a.unsqueeze(1))
+    opening = (targets[:, :, :1] > 0).float()  # yellow has red, green has none
+    fill = ((region - regions).abs() * (1.0 + edge_weight * regions)).mean(dim=(2, 3, 4))
+    colour = ((mix - opening).abs() * lines * (1.0 + edge_weight)).mean(dim=(2, 3, 4))
+    return fill + colour
 
 
 def train(
@@ -372,7 +404,7 @@ def train(
         ids = [dev.index] if dev.type == "cuda" else None
         G, D = DDP(G, device_ids=ids), DDP(D, device_ids=ids)
     gan = _gan_loss(cfg.gan_mode)
-    l1 = nn.L1Loss(reduction="none")
+    region_head = cfg.head == "region"
     real_label = 1.0 - cfg.label_smoothing
     target = step + (stop_after if stop_after is not None else cfg.steps - step)
     target = min(target, cfg.steps)
@@ -383,15 +415,15 @@ def train(
     while step < target:
         rng = np.random.default_rng([cfg.seed, step, rank])
         index = rng.integers(0, len(data), cfg.batch_size)
-        batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of, cfg.rotate)
-        a, b = batch[0].to(dev), batch[1].to(dev)
-        b_all = batch[2].to(dev) if cfg.best_of else None
+        batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of, cfg.rotate,
+                           regions=region_head)
+        a, b, targets = batch["a"].to(dev), batch["b"].to(dev), batch["targets"].to(dev)
         if dev.type == "cuda":
             a, b = a.contiguous(memory_format=torch.channels_last), b.contiguous(memory_format=torch.channels_last)
         G.train()
         D.train()
         with torch.autocast(dev.type, enabled=use_amp):
-            fake = G(a)
+            fake, layers = G(a, with_layers=True) if region_head else (G(a), None)
         # Discriminator: real pairs vs generated pairs, loss halved (eq. 6).
         opt_d.zero_grad(set_to_none=True)
         with torch.autocast(dev.type, enabled=use_amp):
@@ -401,23 +433,18 @@ def train(
                             + gan(pred_real, torch.full_like(pred_real, real_label)))
         scaler.scale(loss_d).backward()
         scaler.step(opt_d)
-        # Generator: fool D and stay close to B in L1.
+        # Generator: fool D and stay close in L1 to the nearest of the targets (best-of; one target
+        # unless asked), so that it commits to one grasp instead of averaging all of them into a smear.
         opt_g.zero_grad(set_to_none=True)
         with torch.autocast(dev.type, enabled=use_amp):
             pred = D(torch.cat([a, fake], 1))
             loss_gan = gan(pred, torch.ones_like(pred))
-            if b_all is None:
-                w = 1.0 + cfg.edge_weight * _edge_weights(b, a) if cfg.edge_weight else 1.0
-                loss_l1 = (l1(fake.float(), b.float()) * w).mean()
+            if region_head:
+                per = _region_l1(layers.float(), batch["regions"].to(dev), targets.float(), a, cfg.edge_weight)
             else:
-                # Best-of: L1 to the nearest of the image's positives, so the generator commits to one
-                # grasp instead of averaging all of them into a smear.
-                k = b_all.shape[1]
-                aa = a.unsqueeze(1).expand(-1, k, -1, -1, -1).flatten(0, 1)
-                bb = b_all.flatten(0, 1)
-                w = 1.0 + cfg.edge_weight * _edge_weights(bb, aa) if cfg.edge_weight else 1.0
-                per = (l1(fake.float().unsqueeze(1).expand_as(b_all).flatten(0, 1), bb.float()) * w)
-                loss_l1 = per.mean(dim=(1, 2, 3)).view(-1, k).min(dim=1).values.mean()
+                w = 1.0 + cfg.edge_weight * _edge_weights(targets, a.unsqueeze(1)) if cfg.edge_weight else 1.0
+                per = ((fake.float().unsqueeze(1) - targets.float()).abs() * w).mean(dim=(2, 3, 4))
+            loss_l1 = per.min(dim=1).values.mean()
             loss_g = loss_gan + cfg.lambda_l1 * loss_l1
         scaler.scale(loss_g).backward()
         scaler.step(opt_g)
