@@ -5,8 +5,11 @@
 object mask as a fourth input channel, extra L1 weight on the rectangle's
 pixels, the best-of-6 L1 loss and L1 x 1000. ``PAPER_RECIPE`` is the paper's
 exact one (``train --paper``): the U-Net's own image output, RGB input, plain
-L1 x 100 against one target. Kept free of torch so the command line can read
-its defaults without loading it.
+L1 x 100 against one target. ``HEADS`` are the generator outputs to choose
+from; ``region`` (the rectangle's region, drawn as its outline) scored below
+``layer`` at ngf 32 on synthetic scenes but above it with small models and on
+the 20 real Cornell images (README, "The Pix2Pix recipe"). Kept free of torch
+so the command line can read its defaults without loading it.
 """
 
 HEADS = ("image", "layer", "region")
