@@ -59,6 +59,26 @@ def test_region_head_draws_the_outline_of_its_region_only():
     assert torch.equal(image, g(a)) and layers.shape == (1, 2, 32, 32)
 
 
+def test_region_loss_tells_the_edges_apart_by_the_style_colours():
+    from pix2grasp.datasets.geometry import params_to_corners
+    from pix2grasp.generators.drawing import RectangleStyle, draw_rectangles, fill_rectangles
+    from pix2grasp.generators.training import _region_l1
+
+    # Magenta plates, blue openings: the plate colour has red and the opening colour none.
+    style = RectangleStyle(opening_color=(0, 0, 255), plate_color=(255, 0, 255), thickness=2)
+    a = np.full((32, 32, 3), 120, np.uint8)
+    rect = params_to_corners(np.array([[16.0, 16.0, 0.3, 8.0, 16.0]]))
+    drawn = draw_rectangles(a, rect, style)
+    to_t = lambda x: torch.from_numpy(x).float().permute(2, 0, 1)[None] / 127.5 - 1  # noqa: E731
+    targets, inputs = to_t(drawn)[:, None], to_t(a)
+    regions = torch.from_numpy(fill_rectangles((32, 32), rect)).float()[None, None, None]
+    opening = torch.from_numpy((drawn == (0, 0, 255)).all(-1)).float()[None, None]
+    exact = torch.cat([regions[:, 0], opening], 1)
+    assert _region_l1(exact, regions, targets, inputs, 10.0, style).item() == 0.0
+    swapped = torch.cat([regions[:, 0], 1 - opening], 1)
+    assert _region_l1(swapped, regions, targets, inputs, 10.0, style).item() > 0.01
+
+
 def test_region_head_trains_and_generates(tiny_pairs, tmp_path):
     from pix2grasp.generators.inference import Pix2PixModel
 

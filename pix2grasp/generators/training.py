@@ -277,7 +277,7 @@ def _edge_weights(b_real: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
 
 
 def _region_l1(layers: torch.Tensor, regions: torch.Tensor, targets: torch.Tensor, a: torch.Tensor,
-               edge_weight: float) -> torch.Tensor:
+               edge_weight: float, style: RectangleStyle) -> torch.Tensor:
     """The region head's L1 to each of K targets, (N, K).
 
     The region layer against the filled rectangle, and the colour mix, on the target's lines only,
@@ -296,13 +296,18 @@ def _region_l1(layers: torch.Tensor, regions: torch.Tensor, targets: torch.Tenso
     a : (N, C, S, S)
         The inputs.
     edge_weight : float
+    style : RectangleStyle
+        Its colours tell the two edges apart.
     """
     region, mix = layers[:, None, :1], layers[:, None, 1:2]
     lines = _edge_weights(targets, a.unsqueeze(1))
-    opening = (targets[:, :, :1] > 0).float()  # yellow has red, green has none
+    colour = lambda rgb: torch.tensor(rgb, dtype=targets.dtype, device=targets.device).view(3, 1, 1) / 127.5 - 1  # noqa: E731
+    to_opening = (targets - colour(style.opening_color)).abs().sum(dim=-3, keepdim=True)
+    to_plate = (targets - colour(style.plate_color)).abs().sum(dim=-3, keepdim=True)
+    opening = (to_opening < to_plate).float()
     fill = ((region - regions).abs() * (1.0 + edge_weight * regions)).mean(dim=(2, 3, 4))
-    colour = ((mix - opening).abs() * lines * (1.0 + edge_weight)).mean(dim=(2, 3, 4))
-    return fill + colour
+    edges = ((mix - opening).abs() * lines * (1.0 + edge_weight)).mean(dim=(2, 3, 4))
+    return fill + edges
 
 
 def train(
@@ -440,7 +445,7 @@ def train(
             pred = D(torch.cat([a, fake], 1))
             loss_gan = gan(pred, torch.ones_like(pred))
             if region_head:
-                per = _region_l1(layers.float(), batch["regions"].to(dev), targets.float(), a, cfg.edge_weight)
+                per = _region_l1(layers.float(), batch["regions"].to(dev), targets.float(), a, cfg.edge_weight, style)
             else:
                 w = 1.0 + cfg.edge_weight * _edge_weights(targets, a.unsqueeze(1)) if cfg.edge_weight else 1.0
                 per = ((fake.float().unsqueeze(1) - targets.float()).abs() * w).mean(dim=(2, 3, 4))
