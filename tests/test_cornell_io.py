@@ -67,7 +67,8 @@ def _count_rectangles(path: Path) -> int:
 
 def test_real_cornell_sample_counts_and_parquet_round_trip(cornell_sample, tmp_path):
     samples, fmt = read_samples(cornell_sample)
-    assert fmt == "cornell" and len(samples) == 20
+    assert fmt == "cornell" and len(samples) == 60
+    assert sum(len(s.positives) for s in samples) == 291 and sum(len(s.negatives) for s in samples) == 172
     for s in samples:
         folder = cornell_sample / Path(s.image).parent
         assert len(s.positives) == _count_rectangles(folder / f"{s.image_id}cpos.txt")
