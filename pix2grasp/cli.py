@@ -15,6 +15,14 @@ def _fail(err: Exception) -> None:
     raise click.ClickException(str(err))
 
 
+def _shard(value: str) -> tuple[int, int]:
+    try:
+        i, n = (int(v) for v in value.split("/"))
+    except ValueError:
+        raise click.BadParameter(f"expected I/N, e.g. 0/4, got {value!r}") from None
+    return i, n
+
+
 @click.group()
 @click.version_option(package_name="pix2grasp")
 def main():
@@ -26,14 +34,19 @@ def main():
 @click.argument("dst", type=click.Path())
 @click.option("--to", "to", type=click.Choice(["cornell", "jacquard", "parquet"]), default=None,
               help="Output format (default: from DST's suffix; a folder means Cornell).")
-@click.option("--no-images", is_flag=True, help="Write labels only, do not copy images.")
-def convert(src, dst, to, no_images):
-    """Convert SRC (Cornell folder, Jacquard folder, or .parquet) to DST."""
+@click.option("--depth", "depth_dir", type=click.Path(), default=None,
+              help="Folder of depth images, for images without depth beside them.")
+def convert(src, dst, to, depth_dir):
+    """Convert SRC (Cornell folder, Jacquard folder, .parquet or a folder of parts) to DST.
+
+    A folder DST is a complete tree that GG-CNN's and GR-ConvNet's loaders read:
+    images (hard-linked), labels, float32 depth in metres, and labels.parquet.
+    """
     from .datasets.convert import convert as convert_
 
     problems = Problems(echo=lambda line: click.echo(line, err=True))
     try:
-        s = convert_(src, dst, to=to, copy_images=not no_images, problems=problems)
+        s = convert_(src, dst, to=to, depth_dir=depth_dir, problems=problems)
     except (InputError, ValueError) as err:
         _fail(err)
     click.echo(
@@ -41,8 +54,23 @@ def convert(src, dst, to, no_images):
     )
     if s["dropped_negatives"]:
         click.echo(f"Jacquard holds positives only: {s['dropped_negatives']} negatives not written")
-    click.echo(f"wrote {s['to']} -> {s['written']}")
+    depth = f" ({s['with_depth']} images with depth)" if "with_depth" in s else ""
+    click.echo(f"wrote {s['to']} -> {s['written']}{depth}")
     click.echo(s["skipped"])
+
+
+@main.command()
+@click.argument("parts", type=click.Path())
+@click.argument("dst", type=click.Path())
+def merge(parts, dst):
+    """Join the table PARTS (a folder of part-*.parquet, one per shard) into the file DST."""
+    from .datasets.tables import REQUIRED, merge_tables
+
+    try:
+        s = merge_tables(parts, dst, require=REQUIRED)
+    except (InputError, ValueError) as err:
+        _fail(err)
+    click.echo(f"merged {s['parts']} parts: {s['rows']} rows, {s['images']} images -> {s['written']}")
 
 
 @main.command()
@@ -97,14 +125,16 @@ def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out):
 @click.option("--check", is_flag=True, help="Measure the validity of the positives and print it.")
 @click.option("--stroke", default=0.10, show_default=True, help="Gripper's largest opening, m.")
 @click.option("--jaw", default=0.02, show_default=True, help="Gripper plate (finger) width, m.")
-def scenes(out, count, seed, camera, categories, workers, preview, check, stroke, jaw):
+@click.option("--shard", default="0/1", show_default=True,
+              help="I/N: render this machine's share of the COUNT images (same images whatever N).")
+def scenes(out, count, seed, camera, categories, workers, preview, check, stroke, jaw, shard):
     """Render COUNT synthetic Cornell-style scenes with ground-truth grasps into OUT."""
     from .generators.grasps import Gripper
     from .generators.scenes import generate_scenes
 
     try:
         s = generate_scenes(out, count, seed, camera, categories, workers, preview,
-                            gripper=Gripper(max_opening=stroke, jaw_size=jaw))
+                            gripper=Gripper(max_opening=stroke, jaw_size=jaw), shard=_shard(shard))
     except ValueError as err:
         _fail(err)
     mix = ", ".join(f"{k} {v}" for k, v in sorted(s["categories"].items()))
@@ -252,14 +282,6 @@ def extract(generated, out, inputs, thickness, filled):
     click.echo(s["skipped"])
 
 
-def _shard(value: str) -> tuple[int, int]:
-    try:
-        i, n = (int(v) for v in value.split("/"))
-    except ValueError:
-        raise click.BadParameter(f"expected I/N, e.g. 0/4, got {value!r}") from None
-    return i, n
-
-
 @main.command()
 @click.argument("checkpoint", type=click.Path())
 @click.argument("images", type=click.Path())
@@ -275,9 +297,15 @@ def _shard(value: str) -> tuple[int, int]:
 @click.option("--shard", default="0/1", show_default=True, help="I/N: this machine's share of the images.")
 @click.option("--device", default="auto", show_default=True)
 @click.option("--batch-size", default=8, show_default=True)
+@click.option("--depth", "depth_dir", type=click.Path(), default=None,
+              help="Folder of depth images, for images without depth beside them.")
 def annotate(checkpoint, images, out, samples, views, route_mode, refine_mode, fallback, overlays, shard, device,
-             batch_size):
-    """Label every image of IMAGES with a trained CHECKPOINT: Cornell files, annotations.parquet."""
+             batch_size, depth_dir):
+    """Label every image of IMAGES with a trained CHECKPOINT into OUT.
+
+    OUT is a complete Cornell tree (images linked, cpos/cneg, d.tiff depth) with
+    annotations.parquet; shard I of N>1 writes annotations/part-I-of-N.parquet.
+    """
     from .annotator.annotate import annotate as annotate_
 
     problems = Problems(echo=lambda line: click.echo(line, err=True))
@@ -285,13 +313,16 @@ def annotate(checkpoint, images, out, samples, views, route_mode, refine_mode, f
         s = annotate_(checkpoint, images, out, samples=samples, views=views, route_mode=route_mode,
                       refine_mode=refine_mode, overlays=overlays, shard=_shard(shard),
                       fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
-                      problems=problems)
+                      depth_dir=depth_dir, problems=problems)
     except (InputError, ValueError) as err:
         _fail(err)
     click.echo(f"{s['images']} images: {s['labelled']} labelled, {s['rejected']} without a label; "
                f"{s['labels']} labels ({', '.join(f'{k} {v}' for k, v in s['routes'].items())})")
     click.echo("candidates: " + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()))
-    click.echo(f"wrote Cornell labels -> {out}; table -> {s['table']}" + (f"; review -> {out}/index.html" if overlays else ""))
+    if s["shard_images"] != s["images"]:
+        click.echo(f"this shard: {s['shard_images']} images; all shards so far: {s['images']}")
+    click.echo(f"wrote Cornell tree ({s['with_depth']} of {s['labelled']} labelled images with depth) -> {out}; "
+               f"table -> {s['table']}" + (f"; review -> {out}/index.html" if overlays else ""))
     click.echo(s["skipped"])
 
 

@@ -1,7 +1,11 @@
+import json
+import shutil
+
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
+from peer_layout import assert_cornell_tree
 
 from pix2grasp.annotator.annotate import annotate, cluster_candidates, label_image
 from pix2grasp.cli import main
@@ -9,6 +13,7 @@ from pix2grasp.datasets import CornellDataset, read_cornell_rectangles
 from pix2grasp.datasets.crop import SquareCrop
 from pix2grasp.datasets.geometry import params_to_corners
 from pix2grasp.datasets.images import write_rgb
+from pix2grasp.datasets.tables import read_table
 from pix2grasp.generators.drawing import RectangleStyle, draw_rectangles
 from pix2grasp.generators.training import TrainConfig, train
 
@@ -49,13 +54,51 @@ def test_annotate_is_resumable_shardable_and_names_failures(tiny_model, tiny_sce
     both = annotate(tiny_model, images, out, shard=(1, 2), fallback="geometric", progress=False)
     again = annotate(tiny_model, images, out, shard=(0, 2), fallback="geometric", progress=False)
     assert again["resumed"] == first["images"]
-    t = pq.read_table(out / "annotations.parquet").to_pylist()
+    t = read_table(out / "annotations").to_pylist()
     assert {r["status"] for r in t} <= {"ok", "no_plate_pixels", "one_cluster", "not_line_like",
                                          "plates_not_parallel", "no_opening_edge", "off_object"}
     ok = [r for r in t if r["status"] == "ok"]
     assert all(r["source"] in ("pix2pix", "geometric") for r in ok)
     assert (out / "index.html").is_file()
-    assert both["images"] == 2
+    # The summary counts every shard's images; this shard's part holds its own.
+    assert both["images"] == 4 and both["shard_images"] == 2
+
+
+def test_two_shards_into_one_out_give_one_table_of_all_images(tiny_model, tiny_scenes, tmp_path):
+    import pyarrow.dataset as ds
+
+    images, depth_dir = tmp_path / "images", tmp_path / "depth"
+    for k, s in enumerate(list(CornellDataset(tiny_scenes))[:6]):
+        write_rgb(images / f"{s.image_id}r.png", s.read_image())
+        # Half the depth lies beside the images, half in a folder of its own (--depth).
+        depth_dir.mkdir(exist_ok=True)
+        shutil.copy(s.root / s.depth, (images if k % 2 else depth_dir) / f"{s.image_id}d.tiff")
+    out = tmp_path / "out"
+    for i in (0, 1):
+        r = CliRunner().invoke(main, ["annotate", str(tiny_model), str(images), str(out), "--shard", f"{i}/2",
+                                      "--views", "1", "--fallback", "geometric", "--depth", str(depth_dir)])
+        assert r.exit_code == 0, r.output
+    parts = sorted(p.name for p in (out / "annotations").iterdir())
+    assert parts == ["part-00000-of-00002.parquet", "part-00001-of-00002.parquet"]
+    assert not (out / "annotations.parquet").exists()
+    ids = {f"pcd{100 + k:04d}" for k in range(6)}
+    assert set(read_table(out / "annotations").column("source_image_id").to_pylist()) == ids
+    assert set(ds.dataset(out / "annotations").to_table().column("source_image_id").to_pylist()) == ids
+    r = CliRunner().invoke(main, ["merge", str(out / "annotations"), str(tmp_path / "all.parquet")])
+    assert r.exit_code == 0 and "merged 2 parts" in r.output, r.output
+    merged = read_table(tmp_path / "all.parquet")
+    assert set(merged.column("source_image_id").to_pylist()) == ids
+    assert merged.num_rows == read_table(out / "annotations").num_rows
+    # Every labelled image is in the tree, under the name the table gives it, and evaluate reads the parts.
+    for row in [r for r in merged.to_pylist() if r["status"] == "ok"]:
+        assert (out / row["image"]).is_file() and (out / row["depth"]).is_file()
+    assert assert_cornell_tree(out) == len({r["image_id"] for r in merged.to_pylist() if r["status"] == "ok"}) == 6
+    r = CliRunner().invoke(main, ["evaluate", str(out / "annotations"), str(tiny_scenes), "--json"])
+    assert r.exit_code == 0, r.output
+    result = json.loads(r.stdout.splitlines()[0])
+    # Predictions are matched by the image they were made from: none is unmatched, and only the two
+    # scenes that were not given to annotate have none.
+    assert result["images"] == 8 and result["missing"] == 2 and result["unmatched_predictions"] == 0
 
 
 def test_generate_command(tiny_model, tiny_scenes, tmp_path):
@@ -74,7 +117,8 @@ def test_generate_command(tiny_model, tiny_scenes, tmp_path):
 
 def test_each_view_is_generated_on_the_turned_crop_and_mapped_back(tiny_model, tiny_scenes):
     from pix2grasp.datasets.problems import Problems
-    from pix2grasp.generators.inference import Pix2PixModel, list_images
+    from pix2grasp.datasets.images import list_images
+    from pix2grasp.generators.inference import Pix2PixModel
     from pix2grasp.generators.views import undo_view, view_image
 
     model = Pix2PixModel(tiny_model, "cpu")

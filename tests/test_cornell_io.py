@@ -74,7 +74,7 @@ def test_real_cornell_sample_counts_and_parquet_round_trip(cornell_sample, tmp_p
         assert len(s.positives) == _count_rectangles(folder / f"{s.image_id}cpos.txt")
         assert len(s.negatives) == _count_rectangles(folder / f"{s.image_id}cneg.txt")
     convert(cornell_sample, tmp_path / "c.parquet")
-    convert(tmp_path / "c.parquet", tmp_path / "back", copy_images=False)
+    convert(tmp_path / "c.parquet", tmp_path / "back")
     for s in samples:
         for kind, c in (("cpos", s.positives), ("cneg", s.negatives)):
             back = read_cornell_rectangles(tmp_path / "back" / Path(s.image).parent / f"{s.image_id}{kind}.txt")

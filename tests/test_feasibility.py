@@ -3,6 +3,7 @@ import json
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from peer_layout import assert_cornell_tree
 
 from pix2grasp.calibration import Calibration, calibrate, depth_at, fit_rigid_transform, simulate_observations
 from pix2grasp.datasets.cameras import camera_setup
@@ -86,4 +87,5 @@ def test_check_labels_writes_the_report(tmp_path):
     assert s["feasible"] > 0
     html = (tmp_path / "check" / "report.html").read_text()
     assert "trajectory.png" in html and "reasons.png" in html
-    assert list((tmp_path / "check" / "feasible").rglob("*cpos.txt"))
+    # The feasible labels are a Cornell tree the field's loaders read, with depth.
+    assert 1 <= assert_cornell_tree(tmp_path / "check" / "feasible") <= 3

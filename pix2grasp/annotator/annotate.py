@@ -14,28 +14,36 @@ with its status. With
 ``fallback='geometric'`` an image without a usable candidate gets the
 geometric baseline instead (``source = geometric``).
 
-Outputs: ``OUT/<name>cpos.txt`` (DESIGN.md naming), ``annotations.parquet``
-(one row per candidate, labels first), optional overlays and an HTML
+Outputs: ``OUT`` is a complete Cornell tree of the labelled images (see
+:mod:`pix2grasp.datasets.trees`: ``01/pcd0100r.png`` linked to the input,
+``cpos.txt``, an empty ``cneg.txt``, ``d.tiff`` when the image has depth),
+which GG-CNN's and GR-ConvNet's loaders read as it is;
+``annotations.parquet`` (one row per candidate, labels first, with
+``source_image`` naming the input image); optional overlays and an HTML
 contact sheet. Finished images are recorded in ``OUT/.done/`` so a rerun
-resumes; ``shard = (i, n)`` takes every n-th image from the i-th, for many
-machines.
+resumes. ``shard = (i, n)`` takes every n-th image from the i-th, for many
+machines writing into one ``OUT``: each shard writes its own
+``annotations/part-<i>-of-<n>.parquet``, and every reader takes that folder
+as one table (``pix2grasp merge`` joins it into one file).
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 
-from ..datasets.cornell import image_id_for_image, label_path_for_image, write_cornell_rectangles
+from ..datasets.cornell import GraspSample, image_id_for_image, label_path_for_image, write_cornell_rectangles
 from ..datasets.files import write_text_atomic
 from ..datasets.geometry import angle_difference, corners_to_params, params_to_corners
 from ..datasets.images import read_rgb, write_rgb
 from ..datasets.objects import object_mask, object_shape
 from ..datasets.problems import InputError, Problems
-from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, write_table
+from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, write_table
+from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entry
 from .extraction import extract_pose
 from .routing import ROUTES, geometric_grasp, refine, route, translate_to_centroid
 
@@ -74,15 +82,14 @@ def extract_folder(generated, out, inputs=None, thickness: float = 2.0, plate_co
     summary : dict
         ``images``, ``labels``, ``statuses`` (count per status), ``skipped``, ``table``.
     """
-    from tqdm import tqdm
-
-    from ..generators.inference import list_images
+    from ..datasets.progress import track
+    from ..datasets.images import list_images
 
     problems = problems if problems is not None else Problems()
     out = Path(out)
     files = list_images(generated)
     rows, statuses = [], {}
-    for f in tqdm(files, desc="extract", unit="img", disable=not progress):
+    for f in track(files, "extract", "img", enabled=progress):
         try:
             img = read_rgb(f)
             original = read_rgb(_input_for(Path(inputs), f.name)) if inputs is not None else None
@@ -239,7 +246,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mode: str = "auto",
              refine_mode: str = "fixed", overlays: bool = False, shard: tuple[int, int] = (0, 1),
              fallback: str | None = None, device: str = "auto", batch_size: int = 8, seed: int = 0,
-             problems: Problems | None = None, progress: bool = True) -> dict:
+             depth_dir=None, problems: Problems | None = None, progress: bool = True) -> dict:
     """Label a folder of new object images with a trained model.
 
     Parameters
@@ -260,21 +267,27 @@ def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mo
     overlays : bool
         Write ``OUT/overlays/<name>_overlay.png`` and ``OUT/index.html``.
     shard : (i, n)
-        Take images ``i, i + n, i + 2n, ...`` (for n machines).
+        Take images ``i, i + n, i + 2n, ...`` (for n machines); shard ``i``
+        writes ``OUT/annotations/part-<i>-of-<n>.parquet``.
     fallback : {None, 'geometric'}
     device : str
+    depth_dir : str or Path, optional
+        A folder of depth images, for images without depth beside them
+        (see :func:`pix2grasp.datasets.depth.find_depth`).
 
     Returns
     -------
     summary : dict
         ``images``, ``labelled``, ``rejected`` (images with no label), ``labels``,
-        ``statuses``, ``routes``, ``skipped``, ``resumed``, ``table``, ``seconds``.
+        ``statuses``, ``routes``, ``with_depth``: counted over every image in
+        ``OUT`` that any shard has finished; ``shard_images`` (this shard's),
+        ``skipped``, ``resumed``, ``table`` (this shard's part), ``seconds``.
     """
     import time
 
-    from tqdm import tqdm
-
-    from ..generators.inference import Pix2PixModel, list_images
+    from ..datasets.progress import progress as progress_bar
+    from ..datasets.images import list_images
+    from ..generators.inference import Pix2PixModel
     from ..generators.views import first_views
 
     view_list = first_views(views)
@@ -285,13 +298,16 @@ def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mo
     if not (0 <= i_shard < n_shard):
         raise ValueError(f"shard must be I/N with 0 <= I < N, got {i_shard}/{n_shard}")
     out = Path(out)
-    files = list_images(images)[i_shard::n_shard]
+    every = list_images(images)
+    # Names in the output tree are fixed by the whole list, so every shard and every rerun agrees on them.
+    names = dict(zip(every, cornell_ids([image_id_for_image(f.name) for f in every])))
+    files = every[i_shard::n_shard]
     model = Pix2PixModel(checkpoint, device)
     cfg = model.config
     done_dir = out / ".done"
-    todo = [f for f in files if not (done_dir / f"{image_id_for_image(f.name)}.json").is_file()]
+    todo = [f for f in files if not (done_dir / f"{names[f]}.json").is_file()]
     t0 = time.perf_counter()
-    bar = tqdm(total=len(todo), desc="annotate", unit="img", disable=not progress)
+    bar = progress_bar(len(todo), "annotate", "img", enabled=progress)
     for start in range(0, len(todo), batch_size):
         batch, imgs, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems)
         gens = [model.generate(nets, stochastic=samples > 1, seed=seed + k, view=v)
@@ -300,23 +316,28 @@ def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mo
             labels = label_image(img, [g[j] for g in gens], model.style, crop, route_mode=route_mode,
                                  refine_mode=refine_mode, median_h=cfg.median_h, median_w=cfg.median_w,
                                  fallback=fallback)
-            _write_image_result(out, Path(images), f, img, labels, overlays, model.style)
+            _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()
     seconds = time.perf_counter() - t0
-    return _summarise(out, files, problems, resumed=len(files) - len(todo), seconds=seconds, overlays=overlays,
-                      root=Path(images))
+    return _summarise(out, [names[f] for f in every], [names[f] for f in files], problems,
+                      resumed=len(files) - len(todo), seconds=seconds, overlays=overlays, root=Path(images),
+                      table=part_path(out / "annotations.parquet", shard))
 
 
-def _write_image_result(out: Path, root: Path, f: Path, image, labels, overlays: bool, style) -> None:
-    image_id = image_id_for_image(f.name)
+def _write_image_result(out: Path, root: Path, f: Path, cornell_id: str, image, labels, overlays: bool, style,
+                        depth_dir) -> None:
     rel = f.relative_to(root).as_posix()
+    source = GraspSample(image_id=image_id_for_image(f.name), image=rel, root=root)
     ok = [lab for lab in labels if lab["status"] == "ok"]
-    rows = [_rows(rel, image_id, lab["params"], lab["status"], lab["score"], lab["source"], lab["route"], k,
-                  {"route_reason": lab["route_reason"], "support": lab["support"]})
-            for k, lab in enumerate(labels)]
+    entry = GraspSample(image_id=cornell_id, image=cornell_image_path(cornell_id), root=out)
     if ok:
-        write_cornell_rectangles(label_path_for_image(out / f.name), params_to_corners(np.array([x["params"] for x in ok])))
+        corners = params_to_corners(np.array([x["params"] for x in ok]))
+        entry = write_cornell_entry(out, cornell_id, replace(source, positives=corners), depth_dir)
+    extra = {"source_image": rel, "source_image_id": source.image_id, "depth": entry.depth}
+    rows = [_rows(entry.image, cornell_id, lab["params"], lab["status"], lab["score"], lab["source"], lab["route"], k,
+                  {"route_reason": lab["route_reason"], "support": lab["support"], **extra})
+            for k, lab in enumerate(labels)]
     if overlays:
         from ..generators.drawing import RectangleStyle, draw_rectangles
 
@@ -326,15 +347,28 @@ def _write_image_result(out: Path, root: Path, f: Path, image, labels, overlays:
                                   RectangleStyle(style.opening_color, style.plate_color, 2), antialias=True)
         write_rgb(out / "overlays" / f"{f.stem}_overlay.png", pic)
     # Written last: the record marks the image as finished, so an interrupted run resumes here.
-    write_text_atomic(out / ".done" / f"{image_id}.json", json.dumps(rows, default=float))
+    write_text_atomic(out / ".done" / f"{cornell_id}.json", json.dumps(rows, default=float))
 
 
-def _summarise(out: Path, files, problems, resumed: int, seconds: float, overlays: bool, root: Path) -> dict:
+def _done_rows(out: Path, cornell_ids_) -> list[dict]:
     rows = []
-    for f in files:
-        rec = out / ".done" / f"{image_id_for_image(f.name)}.json"
+    for cid in cornell_ids_:
+        rec = out / ".done" / f"{cid}.json"
         if rec.is_file():
             rows += json.loads(rec.read_text())
+    return rows
+
+
+def _summarise(out: Path, every_id, shard_ids, problems, resumed: int, seconds: float, overlays: bool, root: Path,
+               table: Path) -> dict:
+    """Counts over every finished image in ``out`` (all shards); the table part of this shard's images."""
+    mine = _done_rows(out, shard_ids)
+    if mine:
+        # The tree in OUT is the table's root, so that `check` and `evaluate` find images and depth there.
+        t = pa.Table.from_pylist(mine).replace_schema_metadata({"root": str(out.resolve()),
+                                                                "source_root": str(root.resolve())})
+        write_table(table, t, kind="annotations")
+    rows = _done_rows(out, every_id)
     statuses, routes = {}, {}
     for r in rows:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
@@ -342,16 +376,13 @@ def _summarise(out: Path, files, problems, resumed: int, seconds: float, overlay
             routes[r["route"]] = routes.get(r["route"], 0) + 1
     labelled = len({r["image_id"] for r in rows if r["status"] == "ok"})
     images = len({r["image_id"] for r in rows})
-    if rows:
-        # The images' folder, so that `check` and `evaluate` find images and depth beside them.
-        table = pa.Table.from_pylist(rows).replace_schema_metadata({"root": str(root.resolve())})
-        write_table(out / "annotations.parquet", table, kind="annotations")
+    with_depth = len({r["image_id"] for r in rows if r["status"] == "ok" and r.get("depth")})
     if overlays and rows:
         _contact_html(out, rows)
-    return {"images": images, "labelled": labelled, "rejected": images - labelled,
+    return {"images": images, "labelled": labelled, "rejected": images - labelled, "with_depth": with_depth,
             "labels": statuses.get("ok", 0), "statuses": statuses, "routes": routes, "skipped": problems.summary(),
-            "resumed": resumed, "table": str(out / "annotations.parquet"), "seconds": seconds,
-            "schema_version": SCHEMA_VERSION}
+            "shard_images": len({r["image_id"] for r in mine}), "resumed": resumed, "table": str(table),
+            "seconds": seconds, "schema_version": SCHEMA_VERSION}
 
 
 def _contact_html(out: Path, rows) -> None:
@@ -360,7 +391,7 @@ def _contact_html(out: Path, rows) -> None:
         by_image.setdefault(r["image_id"], []).append(r)
     cells = []
     for image_id, rs in sorted(by_image.items()):
-        stem = Path(rs[0]["image"]).stem
+        stem = Path(rs[0]["source_image"]).stem
         ok = [r for r in rs if r["status"] == "ok"]
         note = ", ".join(f"{r['source']}/{r['route']}" for r in ok) if ok else \
             "no label: " + ", ".join(sorted({r["status"] for r in rs}))

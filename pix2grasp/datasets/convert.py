@@ -7,17 +7,17 @@ the path is: a ``.parquet`` file, a folder holding ``*_grasps.txt``
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 
-from .cornell import CornellDataset, GraspSample, write_cornell_sample, write_object_ids
-from .jacquard import JacquardDataset, corners_to_jacquard, jacquard_names, write_jacquard_grasps
+from .cornell import CornellDataset, GraspSample
+from .jacquard import JacquardDataset
 from .metric import Evaluation, evaluate_rectangles
 from .problems import InputError, Problems
-from .tables import read_table, samples_to_table, table_corners, table_to_samples, write_table
+from .tables import read_table, samples_to_table, table_corners, table_parts, table_to_samples, write_table
+from .trees import write_cornell_tree, write_jacquard_tree
 
 __all__ = ["detect_format", "read_samples", "read_rectangle_table", "convert", "evaluate", "FORMATS"]
 
@@ -26,6 +26,10 @@ FORMATS = ("cornell", "jacquard", "parquet")
 
 def detect_format(path) -> str:
     """'parquet', 'jacquard' or 'cornell' for an existing path.
+
+    A folder with Jacquard grasp files is Jacquard, one with Cornell label
+    files Cornell, and a folder of ``*.parquet`` parts (and nothing else
+    labelled) a Parquet table.
 
     Raises
     ------
@@ -43,7 +47,10 @@ def detect_format(path) -> str:
         return "jacquard"
     if next(path.rglob("*cpos.txt"), None) is not None:
         return "cornell"
-    raise InputError(path, "folder holds no Cornell (*cpos.txt) or Jacquard (*_grasps.txt) labels")
+    if table_parts(path):
+        return "parquet"  # a folder of table parts, one per shard
+    raise InputError(path, "folder holds no Cornell (*cpos.txt) or Jacquard (*_grasps.txt) labels, "
+                           "nor Parquet parts")
 
 
 def read_samples(path, problems: Problems | None = None, require_images: bool = True) -> tuple[list[GraspSample], str]:
@@ -65,37 +72,39 @@ def read_rectangle_table(path, problems: Problems | None = None, require_images:
     return samples_to_table(samples, source=fmt)
 
 
-def _copy(src: Path, dst: Path) -> None:
-    if src.is_file() and not dst.exists():
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(src, dst)
-
-
-def convert(src, dst, to: str | None = None, copy_images: bool = True, problems: Problems | None = None) -> dict:
+def convert(src, dst, to: str | None = None, depth_dir=None, problems: Problems | None = None) -> dict:
     """Convert a grasp dataset between Cornell, Jacquard and Parquet.
+
+    Folder outputs are complete trees that GG-CNN's and GR-ConvNet's loaders
+    read unchanged: images (hard-linked where possible), labels, float32
+    depth in metres whenever the image has depth, and ``labels.parquet``
+    mapping every new file name to its ``source_image`` (see
+    :mod:`pix2grasp.datasets.trees`).
 
     Parameters
     ----------
     src : str or Path
-        Cornell folder, Jacquard folder, or Parquet file.
+        Cornell folder, Jacquard folder, Parquet file or folder of Parquet parts.
     dst : str or Path
         Output folder, or ``.parquet`` file.
     to : {'cornell', 'jacquard', 'parquet'}, optional
         Output format; default from ``dst``'s suffix (``.parquet``) or Cornell.
-    copy_images : bool
-        Copy images (and depth) into folder outputs when the source has them.
+    depth_dir : str or Path, optional
+        Where else to look for each image's depth (see
+        :func:`pix2grasp.datasets.depth.find_depth`).
     problems : Problems, optional
 
     Returns
     -------
     summary : dict
         ``from``, ``to``, ``images``, ``positives``, ``negatives``,
-        ``dropped_negatives`` (Jacquard has none), ``written`` (path), ``skipped``.
+        ``dropped_negatives`` (Jacquard has none), ``with_depth`` (folder
+        outputs), ``written`` (path), ``skipped``.
 
     Examples
     --------
     >>> convert("data/cornell", "labels.parquet")  # doctest: +SKIP
-    {'from': 'cornell', 'to': 'parquet', 'images': 20, 'positives': 104, ...}
+    {'from': 'cornell', 'to': 'parquet', 'images': 60, 'positives': 291, ...}
     """
     problems = problems if problems is not None else Problems()
     dst = Path(dst)
@@ -105,35 +114,17 @@ def convert(src, dst, to: str | None = None, copy_images: bool = True, problems:
     samples, fmt = read_samples(src, problems)
     n_pos = sum(len(s.positives) for s in samples)
     n_neg = sum(len(s.negatives) for s in samples)
+    summary = {"from": fmt, "to": to, "images": len(samples), "positives": n_pos, "negatives": n_neg,
+               "dropped_negatives": n_neg if to == "jacquard" else 0, "written": str(dst)}
     if to == "parquet":
         write_table(dst, samples_to_table(samples, source=fmt))
     elif to == "cornell":
-        for s in samples:
-            # Jacquard's <id>_RGB.png becomes <id>.png so the Cornell image id stays <id>.
-            image = s.image if fmt != "jacquard" else Path(s.image).with_name(f"{s.image_id}.png").as_posix()
-            write_cornell_sample(dst, image, s.positives, s.negatives)
-            if copy_images:
-                _copy(s.image_path, dst / image)
-                if s.depth:
-                    _copy(s.root / s.depth, dst / Path(image).with_name(f"{s.image_id}d.tiff"))
-        write_object_ids(dst, {s.image_id: s.object_id for s in samples if s.object_id is not None})
+        summary["with_depth"] = write_cornell_tree(dst, samples, fmt, depth_dir, problems)["with_depth"]
     else:
-        for s in samples:
-            folder = dst / (s.object_id or Path(s.image).parent.as_posix())
-            image_name, grasp_name = jacquard_names(s.image_id)
-            write_jacquard_grasps(folder / grasp_name, corners_to_jacquard(s.positives))
-            if copy_images:
-                _copy(s.image_path, folder / image_name)
-    return {
-        "from": fmt,
-        "to": to,
-        "images": len(samples),
-        "positives": n_pos,
-        "negatives": n_neg,
-        "dropped_negatives": n_neg if to == "jacquard" else 0,
-        "written": str(dst),
-        "skipped": problems.summary(),
-    }
+        summary["with_depth"] = write_jacquard_tree(dst, samples, fmt, depth_dir=depth_dir,
+                                                    problems=problems)["with_depth"]
+    summary["skipped"] = problems.summary()
+    return summary
 
 
 def _category_columns(table: pa.Table) -> list[str]:
@@ -158,7 +149,8 @@ def evaluate(
         A folder of Cornell label files (the first rectangle of a file is the
         top-ranked one; images need not be there) or a Parquet of predictions
         (``rect_index`` = rank; rows with a ``status`` other than ``ok`` are
-        not predictions).
+        not predictions). Where the table has ``source_image_id`` (the
+        output of ``annotate``), predictions are matched to ground truth by it.
     gt : str or Path
         A Cornell or Jacquard folder, or a Parquet table; positives only.
     top_k, iou_threshold, angle_threshold
@@ -179,9 +171,11 @@ def evaluate(
         p_mask &= np.array(p.column("status").to_pylist()) == "ok"
     g_mask = np.array(g.column("label").to_pylist()) == "positive"
     p, g = p.filter(pa.array(p_mask)), g.filter(pa.array(g_mask))
+    # Predictions written into a new tree (annotate) name the image they were made from.
+    p_ids = p.column("source_image_id" if "source_image_id" in p.column_names else "image_id").to_pylist()
     result = evaluate_rectangles(
         table_corners(p),
-        p.column("image_id").to_pylist(),
+        p_ids,
         p.column("rect_index").to_numpy(),
         table_corners(g),
         g.column("image_id").to_pylist(),
@@ -190,8 +184,8 @@ def evaluate(
         angle_threshold=angle_threshold,
     )
     breakdown = {}
-    for table in (g, p):
-        ids = np.array(table.column("image_id").to_pylist())
+    for table, table_ids in ((g, g.column("image_id").to_pylist()), (p, p_ids)):
+        ids = np.array(table_ids)
         for col in _category_columns(table):
             if col in breakdown:
                 continue

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .files import write_text_atomic
+from .images import IMAGE_SUFFIXES
 from .problems import InputError, Problems
 
 __all__ = [
@@ -31,7 +32,6 @@ __all__ = [
     "write_object_ids",
 ]
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 _PCD_IMAGE = re.compile(r"^(pcd\d+)r$")
 _EMPTY = np.zeros((0, 4, 2))
 
@@ -212,15 +212,16 @@ def _read_object_ids(root: Path) -> dict[str, str]:
     return ids
 
 
-def _read_categories(root: Path) -> dict[str, str]:
-    """Object categories from ``objects.parquet`` (written by ``pix2grasp scenes``), when present."""
-    path = root / "objects.parquet"
-    if not path.is_file():
-        return {}
+def _read_objects(root: Path) -> tuple[dict[str, str], dict[str, str]]:
+    """Object ids and categories from ``objects.parquet`` or its shard parts ``objects/`` (``pix2grasp scenes``)."""
+    path = next((p for p in (root / "objects.parquet", root / "objects") if p.exists()), None)
+    if path is None:
+        return {}, {}
     import pyarrow.parquet as pq
 
-    t = pq.read_table(path, columns=["image_id", "category"])
-    return dict(zip(t.column("image_id").to_pylist(), t.column("category").to_pylist()))
+    t = pq.read_table(path, columns=["image_id", "object_id", "category"])
+    ids = t.column("image_id").to_pylist()
+    return dict(zip(ids, t.column("object_id").to_pylist())), dict(zip(ids, t.column("category").to_pylist()))
 
 
 def write_object_ids(root, object_ids: dict[str, str]) -> Path | None:
@@ -275,8 +276,8 @@ class CornellDataset:
         self.problems = problems if problems is not None else Problems()
         if not self.root.is_dir():
             raise InputError(self.root, "no such folder")
-        self._object_ids = _read_object_ids(self.root)
-        self._categories = _read_categories(self.root)
+        object_ids, self._categories = _read_objects(self.root)
+        self._object_ids = {**object_ids, **_read_object_ids(self.root)}
         self.images: list[Path] = []
         for label in sorted(self.root.rglob("*cpos.txt")):
             image = _image_for_label(label)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,38 @@ from PIL import Image, UnidentifiedImageError
 from .files import atomic_path
 from .problems import InputError
 
-__all__ = ["read_rgb", "write_rgb", "read_depth", "write_depth"]
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+# Depth (Cornell pcd0100d.tiff, Jacquard's _perfect_depth.tiff and _stereo_depth.tiff), object masks
+# and review overlays sit beside the images they belong to; they are not images to label.
+_AUXILIARY = re.compile(r"^(pcd\d+d|.*depth|.*mask|.*_overlay)$")
+
+__all__ = ["list_images", "read_rgb", "write_rgb", "read_depth", "write_depth"]
+
+
+def list_images(folder) -> list[Path]:
+    """Image files of a folder (recursively), sorted; depth, mask and overlay files excluded.
+
+    Parameters
+    ----------
+    folder : str or Path
+
+    Returns
+    -------
+    files : list of Path
+
+    Raises
+    ------
+    InputError
+        Missing folder or no images.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(folder, "no such folder")
+    files = sorted(p for p in folder.rglob("*") if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES
+                   and not _AUXILIARY.match(p.stem) and not p.name.startswith("."))
+    if not files:
+        raise InputError(folder, "no images in this folder")
+    return files
 
 
 def read_rgb(path) -> np.ndarray:
@@ -66,15 +98,46 @@ def _format_for(path: Path) -> str:
 
 
 def read_depth(path) -> np.ndarray:
-    """Read a float32 depth TIFF (H, W), metres as written by pix2grasp."""
+    """Read a depth image as float32 metres.
+
+    Float TIFFs are taken as metres (Cornell, Jacquard, pix2grasp); integer
+    images (16-bit PNG or TIFF, as RealSense cameras save them) as
+    millimetres. Compressed TIFFs (LZW, deflate) are read through imagecodecs.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    depth : ndarray, shape (H, W), float32
+        Metres; 0 or NaN where the sensor saw nothing, as in the file.
+
+    Raises
+    ------
+    InputError
+        The file is missing or not a depth image.
+    """
     import tifffile
 
+    path = Path(path)
     try:
-        return np.asarray(tifffile.imread(str(path)), dtype=np.float32)
+        if path.suffix.lower() in (".tif", ".tiff"):
+            a = np.asarray(tifffile.imread(str(path)))
+        else:
+            with Image.open(path) as im:
+                a = np.asarray(im)
     except FileNotFoundError:
         raise InputError(path, "no such depth file") from None
-    except Exception as err:  # tifffile raises several unrelated types for bad files
-        raise InputError(path, f"unreadable depth image ({err.__class__.__name__})") from None
+    except Exception as err:  # tifffile and PIL raise several unrelated types for bad files
+        raise InputError(path, f"unreadable depth image ({err.__class__.__name__}: {err})") from None
+    if a.ndim == 3:
+        a = a[..., 0]
+    if a.ndim != 2:
+        raise InputError(path, f"depth must be one channel (H, W), got shape {a.shape}")
+    if np.issubdtype(a.dtype, np.integer):
+        return (a.astype(np.float32) / 1000.0).astype(np.float32)
+    return a.astype(np.float32)
 
 
 def write_depth(path, depth: np.ndarray) -> None:

@@ -2,9 +2,12 @@
 
 A Jacquard object folder ``<object-id>/`` holds ``<view>_<id>_RGB.png`` and
 ``<view>_<id>_grasps.txt`` with one grasp a line, ``x;y;theta_deg;opening;jaw``
-in pixels with y down and CRLF endings. Jacquard's angle is measured
-counter-clockwise on screen (the y-up convention of GG-CNN), so
-``theta = -radians(theta_deg)`` in pix2grasp's y-down frame. Consecutive
+in pixels with y down and CRLF endings. The angle is in the same y-down
+frame as pix2grasp's: ``theta = +radians(theta_deg)`` (GG-CNN and
+GR-ConvNet read it as ``-theta_deg``, because their angles are y-up). The
+images decide this, not a convention: on the Jacquard samples the object's
+chord along the opening fits inside the opening for about 90 % of the
+grasps read with ``+`` and for under half read with ``-``. Consecutive
 rows with the same ``x;y;theta`` are one grasp at several jaw sizes; each
 row stays one rectangle, so files round-trip row for row.
 """
@@ -36,20 +39,20 @@ def jacquard_to_params(rows) -> np.ndarray:
 
     Examples
     --------
-    >>> jacquard_to_params([[10, 20, 90, 30, 8]]).round(4).tolist()
-    [[10.0, 20.0, -1.5708, 8.0, 30.0]]
+    >>> jacquard_to_params([[10, 20, 30, 30, 8]]).round(4).tolist()
+    [[10.0, 20.0, 0.5236, 8.0, 30.0]]
     """
     r = np.asarray(rows, dtype=np.float64).reshape(-1, 5)
-    return np.column_stack([r[:, 0], r[:, 1], wrap_angle(-np.radians(r[:, 2])), r[:, 4], r[:, 3]])
+    return np.column_stack([r[:, 0], r[:, 1], wrap_angle(np.radians(r[:, 2])), r[:, 4], r[:, 3]])
 
 
 def params_to_jacquard(params) -> np.ndarray:
     """``x, y, theta, h, w`` (N, 5) to Jacquard rows ``x, y, theta_deg, opening, jaw``.
 
-    Angles come back in (-90, 90] degrees, Jacquard's range.
+    Angles come back in [-90, 90) degrees, Jacquard's range.
     """
     p = np.asarray(params, dtype=np.float64).reshape(-1, 5)
-    deg = -np.degrees(p[:, 2])
+    deg = np.degrees(p[:, 2])
     return np.column_stack([p[:, 0], p[:, 1], deg, p[:, 4], p[:, 3]])
 
 

@@ -15,10 +15,20 @@ p0x .. p3y      float64  the corners in Cornell order, px (kept so that files
 source          string   where the rectangle came from (cornell, jacquard,
                          synthetic, pix2pix, geometric, ...)
 object_id       string   object identity (nullable)
+depth           string   depth image path relative to the root (nullable)
 ==============  =======  ======================================================
 
-Other columns (category, route, score, status, feasibility, ...) pass
-through. The dataset root is kept in the metadata so images can be found.
+Exports into a new tree add ``source_image``: the image the row came from,
+as a path relative to the source dataset's root (``source_root`` in the
+metadata), and ``source_image_id``, its id there. Other columns (category,
+route, score, status, feasibility, ...) pass through. The dataset root is
+kept in the metadata so images can be found.
+
+A table may be one file or a folder of parts (``part-00000-of-00004.parquet``
+and so on, one per shard of a batch job): :func:`read_table` takes either and
+gives one table, as ``pyarrow.dataset.dataset(folder)`` does, and
+:func:`merge_tables` joins the parts into one file. ``read_table(path).to_pandas()``
+is the DataFrame (with the ``pandas`` extra installed).
 """
 
 from __future__ import annotations
@@ -43,6 +53,8 @@ __all__ = [
     "table_corners",
     "write_table",
     "read_table",
+    "part_path",
+    "merge_tables",
 ]
 
 SCHEMA_VERSION = 1
@@ -74,7 +86,7 @@ def samples_to_table(samples, source: str) -> pa.Table:
         One row per rectangle (positives then negatives of each image);
         per-image ``extra`` fields become columns.
     """
-    image_id, image, label, index, object_id = [], [], [], [], []
+    image_id, image, label, index, object_id, depth = [], [], [], [], [], []
     corners = []
     extra: dict[str, list] = {}
     n_rows = 0
@@ -90,6 +102,7 @@ def samples_to_table(samples, source: str) -> pa.Table:
             label += [lab] * n
             index += list(range(n))
             object_id += [s.object_id] * n
+            depth += [s.depth] * n
             corners.append(np.asarray(c, dtype=np.float64).reshape(-1, 4, 2))
             for k, v in s.extra.items():
                 extra.setdefault(k, [None] * n_rows)
@@ -105,6 +118,7 @@ def samples_to_table(samples, source: str) -> pa.Table:
         **{k: pa.array(v, pa.float64()) for k, v in _rect_columns(all_corners).items()},
         "source": pa.array([source] * n_rows, pa.string()),
         "object_id": pa.array(object_id, pa.string()),
+        "depth": pa.array(depth, pa.string()),
     }
     for k, v in extra.items():
         cols[k] = pa.array(v)
@@ -134,7 +148,10 @@ def table_to_samples(table: pa.Table, root=None) -> list[GraspSample]:
     ids = np.array(table.column("image_id").to_pylist(), dtype=object)
     images = table.column("image").to_pylist()
     positive = np.array(table.column("label").to_pylist()) == "positive"
-    object_ids = table.column("object_id").to_pylist() if "object_id" in table.column_names else [None] * len(ids)
+    def column(name):
+        return table.column(name).to_pylist() if name in table.column_names else [None] * len(ids)
+
+    object_ids, depths = column("object_id"), column("depth")
     if len(ids) == 0:
         return []
     _, first, inverse = np.unique(ids, return_index=True, return_inverse=True)
@@ -151,6 +168,7 @@ def table_to_samples(table: pa.Table, root=None) -> list[GraspSample]:
                 positives=corners[idx[positive[idx]]],
                 negatives=corners[idx[~positive[idx]]],
                 object_id=object_ids[i0],
+                depth=depths[i0],
             )
         )
     return out
@@ -167,15 +185,36 @@ def write_table(path, table: pa.Table, kind: str = "rectangles") -> Path:
     return path
 
 
-def read_table(path, require=REQUIRED) -> pa.Table:
-    """Read a pix2grasp Parquet table, checking its schema version and columns.
+def part_path(base, shard: tuple[int, int]) -> Path:
+    """Where shard ``i`` of ``n`` writes its part of the table ``base``.
 
-    Raises
-    ------
-    InputError
-        Unreadable file, a newer schema version, or missing columns.
+    One shard (``n == 1``) writes ``base`` itself; shard ``i`` of ``n > 1``
+    writes ``<base without .parquet>/part-<i>-of-<n>.parquet``, so that many
+    machines can write into one shared folder without overwriting each other.
+
+    Examples
+    --------
+    >>> part_path("out/annotations.parquet", (1, 4)).as_posix()
+    'out/annotations/part-00001-of-00004.parquet'
+    >>> part_path("out/annotations.parquet", (0, 1)).as_posix()
+    'out/annotations.parquet'
     """
+    base = Path(base)
+    i, n = shard
+    if n == 1:
+        return base
+    return base.with_suffix("") / f"part-{i:05d}-of-{n:05d}.parquet"
+
+
+def table_parts(path) -> list[Path]:
+    """The Parquet files a table consists of: the file itself, or a folder's ``*.parquet`` sorted."""
     path = Path(path)
+    if path.is_dir():
+        return sorted(p for p in path.glob("*.parquet") if not p.name.startswith("."))
+    return [path]
+
+
+def _read_one(path: Path, require) -> pa.Table:
     try:
         table = pq.read_table(path)
     except (OSError, pa.ArrowInvalid) as err:
@@ -188,3 +227,64 @@ def read_table(path, require=REQUIRED) -> pa.Table:
     if missing:
         raise InputError(path, f"missing columns {', '.join(missing)}")
     return table
+
+
+def read_table(path, require=REQUIRED) -> pa.Table:
+    """Read a pix2grasp Parquet table, or a folder of its parts, checking schema version and columns.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.parquet`` file, or a folder of ``*.parquet`` parts (one per shard).
+    require : sequence of str
+        Columns every part must have.
+
+    Returns
+    -------
+    table : pyarrow.Table
+        The parts' rows in part order, columns unified (a column missing from
+        a part is null there); the first part's metadata.
+
+    Raises
+    ------
+    InputError
+        Unreadable file, an empty folder, a newer schema version, or missing columns.
+
+    Examples
+    --------
+    >>> df = read_table("out/annotated/annotations.parquet").to_pandas()  # doctest: +SKIP
+    """
+    path = Path(path)
+    parts = table_parts(path)
+    if not parts:
+        raise InputError(path, "folder holds no Parquet parts (*.parquet)")
+    tables = [_read_one(p, require) for p in parts]
+    if len(tables) == 1:
+        return tables[0]
+    meta = tables[0].schema.metadata
+    merged = pa.concat_tables([t.replace_schema_metadata(None) for t in tables], promote_options="default")
+    return merged.replace_schema_metadata(meta)
+
+
+def merge_tables(src, dst, require=REQUIRED) -> dict:
+    """Join a folder of table parts into one Parquet file.
+
+    Parameters
+    ----------
+    src : str or Path
+        A folder of parts (or one file).
+    dst : str or Path
+        The ``.parquet`` file to write.
+
+    Returns
+    -------
+    summary : dict
+        ``parts``, ``rows``, ``images`` (distinct ``image_id``), ``written``.
+    """
+    parts = table_parts(src)
+    table = read_table(src, require)
+    meta = dict(table.schema.metadata or {})
+    kind = json.loads(meta.get(b"pix2grasp", b"{}")).get("kind", "rectangles")
+    write_table(dst, table, kind=kind)
+    images = len(set(table.column("image_id").to_pylist())) if "image_id" in table.column_names else 0
+    return {"parts": len(parts), "rows": table.num_rows, "images": images, "written": str(dst)}

@@ -7,16 +7,14 @@ the generator on up to eight symmetries of each crop (:mod:`.views`).
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import torch
 
-from ..datasets.cornell import IMAGE_SUFFIXES
 from ..datasets.crop import SquareCrop
-from ..datasets.images import read_rgb, write_rgb
+from ..datasets.images import list_images, read_rgb, write_rgb
 from ..datasets.objects import object_mask
 from ..datasets.problems import InputError, Problems
 from ..datasets.tables import write_table
@@ -25,29 +23,7 @@ from .pairs import crop_for
 from .training import TrainConfig, build_models, load_checkpoint, resolve_device, to_uint8
 from .views import first_views, undo_view_tensor, view_tensor
 
-__all__ = ["Pix2PixModel", "list_images", "generate_folder"]
-
-
-# Cornell depth (pcd0100d.tiff), object masks and review overlays are not inputs.
-_AUXILIARY = re.compile(r"^(pcd\d+d|.*mask|.*_overlay)$")
-
-
-def list_images(folder) -> list[Path]:
-    """Image files of a folder (recursively), sorted; label and mask files excluded.
-
-    Raises
-    ------
-    InputError
-        Missing folder or no images.
-    """
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise InputError(folder, "no such folder")
-    files = sorted(p for p in folder.rglob("*") if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES
-                   and not _AUXILIARY.match(p.stem) and not p.name.startswith("."))
-    if not files:
-        raise InputError(folder, "no images in this folder")
-    return files
+__all__ = ["Pix2PixModel", "generate_folder"]
 
 
 class Pix2PixModel:
@@ -165,7 +141,7 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
     summary : dict
         ``images``, ``outputs``, ``skipped``, ``manifest``.
     """
-    from tqdm import tqdm
+    from ..datasets.progress import progress as progress_bar
 
     problems = problems if problems is not None else Problems()
     if samples < 1:
@@ -176,7 +152,7 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
     out = Path(out)
     rows = []
     n_samples = samples if stochastic else 1
-    bar = tqdm(total=len(files), desc="generate", unit="img", disable=not progress)
+    bar = progress_bar(len(files), "generate", "img", enabled=progress)
     for start in range(0, len(files), batch_size):
         batch, _, crops, inputs, nets = model.read_batch(files[start : start + batch_size], problems)
         outputs = [(k, v) for k in range(n_samples) for v in view_list]

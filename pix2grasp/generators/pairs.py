@@ -127,7 +127,7 @@ def make_pairs(
     InputError
         The dataset has no positive rectangles.
     """
-    from tqdm import tqdm
+    from ..datasets.progress import track
 
     if targets not in ("all", "one"):
         raise ValueError(f"targets must be 'all' or 'one', got {targets!r}")
@@ -147,7 +147,7 @@ def make_pairs(
     else:
         assign = image_wise_split(len(samples), val_fraction, test_fraction, seed)
     rows = []
-    for s, part in tqdm(list(zip(samples, assign)), desc="pairs", unit="img", disable=not progress):
+    for s, part in track(list(zip(samples, assign)), "pairs", "img", enabled=progress):
         try:
             image = s.read_image()
         except InputError as err:

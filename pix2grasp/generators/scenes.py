@@ -32,7 +32,8 @@ from ..datasets.cameras import CAMERAS, LABEL_LEVEL, WORKSPACE, CameraSetup, cam
 from ..datasets.cornell import GraspSample, write_cornell_sample, write_object_ids
 from ..datasets.files import write_text_atomic
 from ..datasets.images import read_rgb, write_depth, write_rgb
-from ..datasets.tables import samples_to_table, write_table
+from ..datasets.tables import part_path, samples_to_table, write_table
+from ..datasets.trees import cornell_image_path
 from .grasps import BAXTER_GRIPPER, Gripper, grasps_from_mask
 from .scene_objects import CATEGORIES, build_object, draw_object, mesh_sources
 
@@ -40,8 +41,8 @@ __all__ = ["CAMERAS", "camera_setup", "SceneRenderer", "generate_scenes", "image
 
 def image_name(index: int) -> tuple[str, str]:
     """Cornell naming: image 0 is ``01/pcd0100r.png``; folders of 100 as in Cornell."""
-    number = 100 + index
-    return f"{number // 100:02d}", f"pcd{number:04d}"
+    image_id = f"pcd{100 + index:04d}"
+    return cornell_image_path(image_id).split("/")[0], image_id
 
 
 def _gl_matrices(setup: CameraSetup, near=0.05, far=3.0):
@@ -385,6 +386,7 @@ def generate_scenes(
     workers: int = 1,
     preview: bool = False,
     gripper: Gripper = BAXTER_GRIPPER,
+    shard: tuple[int, int] = (0, 1),
     progress: bool = True,
 ) -> dict:
     """Render ``count`` labelled scenes into a Cornell-format dataset at ``out``.
@@ -406,6 +408,12 @@ def generate_scenes(
         Also write ``preview.png``, a contact sheet of 16 samples with labels drawn.
     gripper : Gripper
         Stroke and jaw size for the ground truth.
+    shard : (i, n)
+        Render images ``i, i + n, ...`` of the ``count`` (for n machines writing
+        into one ``out``); each image is the same whatever the split. Shard
+        ``i`` of ``n > 1`` writes ``labels/`` and ``objects/`` table parts
+        (read as one table by every pix2grasp reader) instead of
+        ``labels.parquet``, ``objects.parquet`` and ``z.txt``.
     progress : bool
         Show a progress bar.
 
@@ -421,17 +429,21 @@ def generate_scenes(
     ValueError
         Unknown camera or category, count below 1, or an unwritable folder, before any work.
     """
-    from tqdm import tqdm
+    from ..datasets.progress import progress as progress_bar
 
     out = Path(out)
     cats = _check_args(out, count, camera, categories)
+    i_shard, n_shard = shard
+    if not (0 <= i_shard < n_shard):
+        raise ValueError(f"shard must be I/N with 0 <= I < N, got {i_shard}/{n_shard}")
     config = SceneConfig(camera=camera, categories=cats, gripper=gripper)
     camera_setup(camera).to_json(out / "camera.json")
-    todo = [i for i in range(count) if not (out / ".meta" / f"{image_name(i)[1]}.json").is_file()]
+    mine = list(range(count))[i_shard::n_shard]
+    todo = [i for i in mine if not (out / ".meta" / f"{image_name(i)[1]}.json").is_file()]
     t0 = time.perf_counter()
     if todo:
         tasks = [(str(out), i, seed) for i in todo]
-        bar = tqdm(total=len(todo), desc="scenes", unit="img", disable=not progress)
+        bar = progress_bar(len(todo), "scenes", "img", enabled=progress)
         if workers <= 1:
             _init_worker(config, seed)
             for t in tasks:
@@ -446,16 +458,16 @@ def generate_scenes(
                     bar.update()
         bar.close()
     seconds = time.perf_counter() - t0
-    records = [json.loads((out / ".meta" / f"{image_name(i)[1]}.json").read_text()) for i in range(count)]
-    summary = _write_tables(out, records)
-    summary.update({"rendered": len(todo), "skipped": count - len(todo), "seconds": seconds,
+    records = [json.loads((out / ".meta" / f"{image_name(i)[1]}.json").read_text()) for i in mine]
+    summary = _write_tables(out, records, shard)
+    summary.update({"rendered": len(todo), "skipped": len(mine) - len(todo), "seconds": seconds,
                     "images_per_second": len(todo) / seconds if todo and seconds > 0 else None})
     if preview:
         summary["preview"] = str(write_preview(out, records[:16], out / "preview.png"))
     return summary
 
 
-def _write_tables(out: Path, records: list[dict]) -> dict:
+def _write_tables(out: Path, records: list[dict], shard: tuple[int, int]) -> dict:
     import pyarrow as pa
 
     samples = [
@@ -465,7 +477,7 @@ def _write_tables(out: Path, records: list[dict]) -> dict:
                     extra={"category": r["category"]})
         for r in records
     ]
-    write_table(out / "labels.parquet", samples_to_table(samples, source="synthetic"))
+    labels = write_table(part_path(out / "labels.parquet", shard), samples_to_table(samples, source="synthetic"))
     objects = pa.table({
         "image_id": [r["image_id"] for r in records],
         "object_id": [r["object_id"] for r in records],
@@ -479,8 +491,9 @@ def _write_tables(out: Path, records: list[dict]) -> dict:
         "face_normals": [r["face_normals"] for r in records],
         "redraws": [r["redraws"] for r in records],
     })
-    write_table(out / "objects.parquet", objects, kind="objects")
-    write_object_ids(out, {r["image_id"]: r["object_id"] for r in records})
+    objects_path = write_table(part_path(out / "objects.parquet", shard), objects, kind="objects")
+    if shard[1] == 1:  # one z.txt for all shards cannot be written safely; readers take ids from objects/
+        write_object_ids(out, {r["image_id"]: r["object_id"] for r in records})
     cats: dict = {}
     for r in records:
         cats[r["category"]] = cats.get(r["category"], 0) + 1
@@ -490,8 +503,8 @@ def _write_tables(out: Path, records: list[dict]) -> dict:
         "positives": int(sum(len(r["positives"]) for r in records)),
         "negatives": int(sum(len(r["negatives"]) for r in records)),
         "redraws": int(sum(r["redraws"] for r in records)),
-        "labels": str(out / "labels.parquet"),
-        "objects": str(out / "objects.parquet"),
+        "labels": str(labels),
+        "objects": str(objects_path),
         "camera": str(out / "camera.json"),
     }
 

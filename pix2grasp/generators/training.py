@@ -348,7 +348,7 @@ def train(
     summary : dict
         ``step``, ``seconds``, ``seconds_per_step``, last losses and metrics, paths.
     """
-    from tqdm import tqdm
+    from ..datasets.progress import progress as progress_bar
 
     rank = int(os.environ.get("RANK", 0))
     world = int(os.environ.get("WORLD_SIZE", 1))
@@ -413,7 +413,7 @@ def train(
     real_label = 1.0 - cfg.label_smoothing
     target = step + (stop_after if stop_after is not None else cfg.steps - step)
     target = min(target, cfg.steps)
-    bar = tqdm(total=target - step, desc="train", unit="step", disable=not progress or rank != 0)
+    bar = progress_bar(target - step, "train", "step", enabled=progress and rank == 0)
     t0 = time.perf_counter()
     start_step = step
     losses = {}
@@ -458,8 +458,8 @@ def train(
         sched_d.step()
         step += 1
         losses = {"loss_d": loss_d.item(), "loss_g_gan": loss_gan.item(), "loss_l1": loss_l1.item()}
+        bar.set_postfix(d=losses["loss_d"], g=losses["loss_g_gan"], l1=losses["loss_l1"])
         bar.update()
-        bar.set_postfix(d=f"{losses['loss_d']:.3f}", g=f"{losses['loss_g_gan']:.3f}", l1=f"{losses['loss_l1']:.3f}")
         if step % cfg.save_every == 0 or step == cfg.steps:
             if rank == 0:
                 g_plain = G.module if hasattr(G, "module") else G

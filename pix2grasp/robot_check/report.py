@@ -16,8 +16,6 @@ runs :func:`~.feasibility.check_feasibility`, and writes:
 from __future__ import annotations
 
 import html
-import os
-import shutil
 import time
 from pathlib import Path
 
@@ -26,25 +24,20 @@ import pyarrow as pa
 
 from ..calibration.camera import Calibration
 from ..datasets.convert import read_rectangle_table
-from ..datasets.cornell import write_cornell_sample
+from ..datasets.depth import find_depth
 from ..datasets.files import write_text_atomic
 from ..datasets.images import read_depth, read_rgb, write_rgb
 from ..datasets.problems import InputError, Problems
-from ..datasets.tables import table_corners, write_table
+from ..datasets.tables import table_corners, table_to_samples, write_table
+from ..datasets.trees import write_cornell_tree
 from .feasibility import REASONS, GraspTargets, check_feasibility, grasp_targets
 
 __all__ = ["check_labels"]
 
 
-def _depth_for(image_rel: str, image_id: str, root: Path, depth_dir: Path | None):
-    candidates = []
-    if depth_dir is not None:
-        candidates += [depth_dir / f"{image_id}d.tiff", depth_dir / Path(image_rel).with_name(f"{image_id}d.tiff")]
-    candidates.append(root / Path(image_rel).with_name(f"{image_id}d.tiff"))
-    for c in candidates:
-        if c.is_file():
-            return read_depth(c)
-    return None
+def _depth_for(image_rel: str, depth_rel: str | None, root: Path, depth_dir: Path | None):
+    path = find_depth(root / image_rel, depth_dir, image_rel=image_rel, recorded=root / depth_rel if depth_rel else None)
+    return read_depth(path) if path is not None else None
 
 
 def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False, max_opening: float = 0.10,
@@ -76,7 +69,7 @@ def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False,
         ``labels``, ``feasible``, ``feasible_share``, ``reasons``, ``labels_per_second`` (IK + RRC,
         and replay when on), ``seconds_targets``, ``seconds_check``, paths written.
     """
-    from tqdm import tqdm
+    from ..datasets.progress import track
 
     problems = problems if problems is not None else Problems()
     cal = calibration if isinstance(calibration, Calibration) else Calibration.from_json(calibration)
@@ -93,14 +86,15 @@ def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False,
     depth_dir = Path(depth_dir) if depth_dir is not None else None
     ids = table.column("image_id").to_pylist()
     images = table.column("image").to_pylist()
+    depths = table.column("depth").to_pylist() if "depth" in table.column_names else [None] * len(ids)
     params = np.column_stack([table.column(k).to_numpy() for k in ("x", "y", "theta", "h", "w")])
     order = {}
     for i, k in enumerate(ids):
         order.setdefault(k, []).append(i)
     parts = [None] * len(ids)
     t0 = time.perf_counter()
-    for image_id, rows in tqdm(order.items(), desc="robot poses", unit="img", disable=not progress):
-        depth = _depth_for(images[rows[0]], image_id, root, depth_dir)
+    for image_id, rows in track(order.items(), "robot poses", "img", enabled=progress):
+        depth = _depth_for(images[rows[0]], depths[rows[0]], root, depth_dir)
         if depth is None and not use_table:
             problems.add(image_id, "no depth image", kind="images without depth")
         t = grasp_targets(params[rows], cal, depth, max_opening=max_opening)
@@ -128,7 +122,7 @@ def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False,
         feas = feas.append_column(k, pa.array(v))
     out.mkdir(parents=True, exist_ok=True)
     write_table(out / "feasibility.parquet", feas, kind="feasibility")
-    exported = _export_feasible(out / "feasible", root, table, result.feasible)
+    exported = _export_feasible(out / "feasible", root, table, result.feasible, depth_dir, problems)
     reasons = {r: int((result.reason == r).sum()) for r in REASONS if (result.reason == r).any()}
     summary = {
         "labels": int(len(ids)), "images": len(order), "feasible": int(result.feasible.sum()),
@@ -141,22 +135,11 @@ def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False,
     return summary
 
 
-def _export_feasible(dst: Path, root: Path, table: pa.Table, feasible: np.ndarray) -> Path:
-    corners = table_corners(table)
-    ids = table.column("image_id").to_pylist()
-    images = table.column("image").to_pylist()
-    for image_id in sorted(set(ids)):
-        idx = [i for i, k in enumerate(ids) if k == image_id and feasible[i]]
-        if not idx:
-            continue
-        rel = images[idx[0]]
-        write_cornell_sample(dst, rel, corners[idx])
-        src = root / rel
-        if src.is_file() and not (dst / rel).exists():
-            try:
-                os.link(src, dst / rel)
-            except OSError:
-                shutil.copy2(src, dst / rel)
+def _export_feasible(dst: Path, root: Path, table: pa.Table, feasible: np.ndarray, depth_dir, problems) -> Path:
+    """The feasible labels as a complete Cornell tree (images, labels, depth), for the field's trainers."""
+    kept = table.filter(pa.array(feasible))
+    write_cornell_tree(dst, table_to_samples(kept, root=root), source="feasible", depth_dir=depth_dir,
+                       problems=problems)
     return dst
 
 

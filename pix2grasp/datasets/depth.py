@@ -1,0 +1,84 @@
+"""Where an image's depth is, by the naming conventions of the datasets the field uses.
+
+Depth sits beside its image under one of these names (``<id>`` is the image
+id, ``pcd0123`` for ``pcd0123r.png``; ``<stem>`` the file name less its
+suffix):
+
+=================================  ==========================================
+``<id>d.tiff``                     Cornell (``pcd0123d.tiff``), and every tree
+                                   pix2grasp writes
+``<view>_<id>_perfect_depth.tiff`` Jacquard, for ``<view>_<id>_RGB.png``
+``<stem>_depth.tiff`` / ``.png``   common camera exports (a D435 saves 16-bit
+                                   PNGs in millimetres)
+=================================  ==========================================
+
+A separate depth folder (``--depth DIR``) may hold any of these names, or
+simply ``<stem>.tiff`` / ``<stem>.png``, flat or mirroring the images'
+subfolders. Depth is read as float32 metres by
+:func:`pix2grasp.datasets.images.read_depth` (integer images are taken as
+millimetres).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .cornell import image_id_for_image
+
+__all__ = ["depth_names", "find_depth"]
+
+
+def depth_names(image_name) -> list[str]:
+    """File names a depth image of ``image_name`` may have, most specific first.
+
+    Examples
+    --------
+    >>> depth_names("pcd0123r.png")[:2]
+    ['pcd0123d.tiff', 'pcd0123r_depth.tiff']
+    >>> depth_names("0_abc_RGB.png")[0]
+    '0_abc_perfect_depth.tiff'
+    """
+    stem = Path(image_name).stem
+    names = []
+    if stem.endswith("_RGB"):
+        names.append(f"{stem[: -len('_RGB')]}_perfect_depth.tiff")
+    names += [f"{image_id_for_image(image_name)}d.tiff", f"{stem}_depth.tiff", f"{stem}_depth.png"]
+    return list(dict.fromkeys(names))
+
+
+def find_depth(image_path, depth_dir=None, image_rel=None, recorded=None) -> Path | None:
+    """The depth file of an image, or None.
+
+    Parameters
+    ----------
+    image_path : str or Path
+        The image file.
+    recorded : str or Path, optional
+        The depth file the dataset names for this image (a table's ``depth``
+        column): used when it is there, else looked for like the others.
+    depth_dir : str or Path, optional
+        A folder of depth images, looked in first: flat, or with the image's
+        relative path ``image_rel`` mirrored under it.
+    image_rel : str, optional
+        The image's path relative to its dataset root.
+
+    Returns
+    -------
+    path : Path or None
+
+    Examples
+    --------
+    >>> find_depth("/nowhere/pcd0100r.png") is None
+    True
+    """
+    image_path = Path(image_path)
+    names = depth_names(image_path.name)
+    candidates = [Path(recorded)] if recorded else []
+    if depth_dir is not None:
+        depth_dir = Path(depth_dir)
+        folders = [depth_dir] + ([depth_dir / Path(image_rel).parent] if image_rel else [])
+        plain = [f"{image_path.stem}.tiff", f"{image_path.stem}.tif", f"{image_path.stem}.png"]
+        candidates += [folder / n for folder in folders for n in names + plain]
+    candidates += [image_path.with_name(n) for n in names]
+    # A depth folder's <stem>.png must not be the image itself.
+    return next((c for c in candidates if c.is_file() and c.resolve() != image_path.resolve()), None)
