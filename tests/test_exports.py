@@ -127,3 +127,16 @@ def test_progress_in_a_log_is_a_few_plain_lines():
     lines = log.getvalue().splitlines()
     assert len(lines) == 10 and "\r" not in log.getvalue()
     assert lines[-1].startswith("train: 4000/4000 step (100%)") and "l1=0.05123" in lines[-1]
+
+
+def test_a_table_of_parts_is_one_dataframe(tiny_scenes, tmp_path):
+    pd = pytest.importorskip("pandas")
+    from pix2grasp.datasets.tables import part_path, write_table
+
+    whole = read_table(tiny_scenes / "labels.parquet")
+    half = whole.num_rows // 2
+    for i, part in enumerate((whole.slice(0, half), whole.slice(half))):
+        write_table(part_path(tmp_path / "labels.parquet", (i, 2)), part)
+    df = read_table(tmp_path / "labels").to_pandas()
+    assert isinstance(df, pd.DataFrame) and len(df) == whole.num_rows
+    assert df.groupby("image_id").size().to_dict() == whole.to_pandas().groupby("image_id").size().to_dict()

@@ -9,6 +9,7 @@ every 30 s, whichever comes first.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -51,7 +52,7 @@ class LineProgress:
                  every_seconds: float = 30.0, stream=None, initial: int = 0):
         self.total, self.desc, self.unit = int(total), desc, unit
         self.n = self._n0 = int(initial)
-        self._step = max(1, int(round(every_fraction * self.total)))
+        self._step = max(1, math.ceil(every_fraction * self.total))
         self._every_seconds = every_seconds
         self._stream = stream if stream is not None else sys.stderr
         self._t0 = self._last_t = time.monotonic()
