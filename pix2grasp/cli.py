@@ -32,12 +32,16 @@ def main():
 @main.command()
 @click.argument("src", type=click.Path())
 @click.argument("dst", type=click.Path())
-@click.option("--to", "to", type=click.Choice(["cornell", "jacquard", "parquet"]), default=None,
-              help="Output format (default: from DST's suffix; a folder means Cornell).")
+@click.option("--to", "to", type=click.Choice(["cornell", "jacquard", "parquet", "label-studio"]), default=None,
+              help="Output format (default: from DST's suffix; a folder means Cornell). 'label-studio' writes a "
+                   "review project: tasks.json with the labels as predictions, and config.xml.")
 @click.option("--depth", "depth_dir", type=click.Path(), default=None,
               help="Folder of depth images, for images without depth beside them.")
-def convert(src, dst, to, depth_dir):
-    """Convert SRC (Cornell folder, Jacquard folder, .parquet or a folder of parts) to DST.
+@click.option("--image-root", default=None,
+              help="With --to label-studio: URL the images are served under (default: Label Studio's local files).")
+def convert(src, dst, to, depth_dir, image_root):
+    """Convert SRC (Cornell folder, Jacquard folder, .parquet, a folder of parts, or a Label Studio
+    export .json) to DST.
 
     A folder DST is a complete tree that GG-CNN's and GR-ConvNet's loaders read:
     images (hard-linked), labels, float32 depth in metres, and labels.parquet.
@@ -46,16 +50,24 @@ def convert(src, dst, to, depth_dir):
 
     problems = Problems(echo=lambda line: click.echo(line, err=True))
     try:
-        s = convert_(src, dst, to=to, depth_dir=depth_dir, problems=problems)
+        s = convert_(src, dst, to=to, depth_dir=depth_dir, image_root=image_root, problems=problems)
     except (InputError, ValueError) as err:
         _fail(err)
-    click.echo(
-        f"read {s['images']} images ({s['from']}): {s['positives']} positive, {s['negatives']} negative rectangles"
-    )
-    if s["dropped_negatives"]:
-        click.echo(f"Jacquard holds positives only: {s['dropped_negatives']} negatives not written")
-    depth = f" ({s['with_depth']} images with depth)" if "with_depth" in s else ""
-    click.echo(f"wrote {s['to']} -> {s['written']}{depth}")
+    if s["from"] == "label-studio":
+        click.echo(f"read {s['tasks']} tasks, {s['reviewed']} reviewed: "
+                   + ", ".join(f"{k} {v}" for k, v in s["reviews"].items())
+                   + f"; acceptance {s['acceptance']:.1%}")
+        click.echo(f"wrote Cornell tree -> {s['written']}; table -> {s['table']}")
+    elif s["to"] == "label-studio":
+        click.echo(f"{s['tasks']} tasks with {s['predictions']} predicted rectangles -> {s['tasks_json']}")
+        click.echo(f"labelling config -> {s['config']}; how to serve the images -> {s['serving']}")
+    else:
+        click.echo(f"read {s['images']} images ({s['from']}): {s['positives']} positive, "
+                   f"{s['negatives']} negative rectangles")
+        if s["dropped_negatives"]:
+            click.echo(f"Jacquard holds positives only: {s['dropped_negatives']} negatives not written")
+        depth = f" ({s['with_depth']} images with depth)" if "with_depth" in s else ""
+        click.echo(f"wrote {s['to']} -> {s['written']}{depth}")
     click.echo(s["skipped"])
 
 
@@ -91,8 +103,11 @@ def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out):
         result, breakdown = evaluate_(pred, gt, top_k, iou_threshold, angle_threshold, problems)
     except (InputError, ValueError) as err:
         _fail(err)
+    review = breakdown.pop("review", None)
     summary = {**result.summary(), "top_k": top_k, "iou_threshold": iou_threshold,
                "angle_threshold": angle_threshold, "breakdown": breakdown, "skipped": problems.summary()}
+    if review is not None:
+        summary["review"] = review
     if out:
         write_table(out, result.to_table(), kind="evaluation")
     if as_json:
@@ -108,6 +123,12 @@ def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out):
             click.echo(f"{result.missing} image(s) had no prediction and count as wrong")
         if result.unmatched_predictions:
             click.echo(f"{result.unmatched_predictions} prediction(s) for images not in the ground truth ignored")
+        if review is not None:
+            shift, turn = review["edited_centre_shift_px"], review["edited_angle_change_deg"]
+            click.echo("review: " + ", ".join(f"{k} {v}" for k, v in review["reviews"].items())
+                       + f"; acceptance {review['acceptance']:.1%}")
+            click.echo(f"edits ({shift['n']}): centre shift median {shift['median']:.1f} px (max {shift['max']:.1f}), "
+                       f"angle change median {turn['median']:.1f} deg (max {turn['max']:.1f})")
         click.echo(problems.summary())
     if out:
         click.echo(f"wrote per-image results -> {out}", err=as_json)

@@ -14,6 +14,7 @@ import pyarrow as pa
 
 from .cornell import CornellDataset, GraspSample
 from .jacquard import JacquardDataset
+from .label_studio import read_review_export, review_summary, write_review_project
 from .metric import Evaluation, evaluate_rectangles
 from .problems import InputError, Problems
 from .tables import read_table, samples_to_table, table_corners, table_parts, table_to_samples, write_table
@@ -21,15 +22,15 @@ from .trees import write_cornell_tree, write_jacquard_tree
 
 __all__ = ["detect_format", "read_samples", "read_rectangle_table", "convert", "evaluate", "FORMATS"]
 
-FORMATS = ("cornell", "jacquard", "parquet")
+FORMATS = ("cornell", "jacquard", "parquet", "label-studio")
 
 
 def detect_format(path) -> str:
-    """'parquet', 'jacquard' or 'cornell' for an existing path.
+    """'parquet', 'jacquard', 'cornell' or 'label-studio' for an existing path.
 
     A folder with Jacquard grasp files is Jacquard, one with Cornell label
     files Cornell, and a folder of ``*.parquet`` parts (and nothing else
-    labelled) a Parquet table.
+    labelled) a Parquet table; a ``.json`` file is a Label Studio export.
 
     Raises
     ------
@@ -40,7 +41,9 @@ def detect_format(path) -> str:
     if path.is_file():
         if path.suffix.lower() == ".parquet":
             return "parquet"
-        raise InputError(path, "not a Parquet file (expected a .parquet file or a dataset folder)")
+        if path.suffix.lower() == ".json":
+            return "label-studio"
+        raise InputError(path, "not a Parquet file or a Label Studio export (expected .parquet, .json or a folder)")
     if not path.is_dir():
         raise InputError(path, "no such file or folder")
     if next(path.rglob("*_grasps.txt"), None) is not None:
@@ -57,6 +60,8 @@ def read_samples(path, problems: Problems | None = None, require_images: bool = 
     """All samples of a dataset in any supported format, and that format's name."""
     problems = problems if problems is not None else Problems()
     fmt = detect_format(path)
+    if fmt == "label-studio":
+        raise InputError(path, "a Label Studio export: convert it first (pix2grasp convert EXPORT.json OUT)")
     if fmt == "parquet":
         return table_to_samples(read_table(path)), fmt
     if fmt == "jacquard":
@@ -72,8 +77,9 @@ def read_rectangle_table(path, problems: Problems | None = None, require_images:
     return samples_to_table(samples, source=fmt)
 
 
-def convert(src, dst, to: str | None = None, depth_dir=None, problems: Problems | None = None) -> dict:
-    """Convert a grasp dataset between Cornell, Jacquard and Parquet.
+def convert(src, dst, to: str | None = None, depth_dir=None, image_root: str | None = None,
+            problems: Problems | None = None) -> dict:
+    """Convert a grasp dataset between Cornell, Jacquard, Parquet and Label Studio.
 
     Folder outputs are complete trees that GG-CNN's and GR-ConvNet's loaders
     read unchanged: images (hard-linked where possible), labels, float32
@@ -84,14 +90,21 @@ def convert(src, dst, to: str | None = None, depth_dir=None, problems: Problems 
     Parameters
     ----------
     src : str or Path
-        Cornell folder, Jacquard folder, Parquet file or folder of Parquet parts.
+        Cornell folder, Jacquard folder, Parquet file or folder of Parquet
+        parts, or a Label Studio JSON export of a review project (read by
+        :func:`pix2grasp.datasets.label_studio.read_review_export` into a
+        Cornell tree).
     dst : str or Path
         Output folder, or ``.parquet`` file.
-    to : {'cornell', 'jacquard', 'parquet'}, optional
+    to : {'cornell', 'jacquard', 'parquet', 'label-studio'}, optional
         Output format; default from ``dst``'s suffix (``.parquet``) or Cornell.
+        ``label-studio`` writes a review project (``tasks.json``,
+        ``config.xml``; :func:`pix2grasp.datasets.label_studio.write_review_project`).
     depth_dir : str or Path, optional
         Where else to look for each image's depth (see
         :func:`pix2grasp.datasets.depth.find_depth`).
+    image_root : str, optional
+        With ``to='label-studio'``: the URL the images are served under.
     problems : Problems, optional
 
     Returns
@@ -111,6 +124,14 @@ def convert(src, dst, to: str | None = None, depth_dir=None, problems: Problems 
     to = to or ("parquet" if dst.suffix.lower() == ".parquet" else "cornell")
     if to not in FORMATS:
         raise ValueError(f"unknown output format {to!r}; choose one of {', '.join(FORMATS)}")
+    if detect_format(src) == "label-studio":
+        if to != "cornell":
+            raise ValueError("a Label Studio export converts to a Cornell tree only (then convert that further)")
+        s = read_review_export(src, dst, problems)
+        return {"from": "label-studio", "to": "cornell", "written": str(dst), **s}
+    if to == "label-studio":
+        s = write_review_project(read_rectangle_table(src, problems), dst, image_root=image_root, problems=problems)
+        return {"from": detect_format(src), "to": to, "written": str(dst), **s, "skipped": problems.summary()}
     samples, fmt = read_samples(src, problems)
     n_pos = sum(len(s.positives) for s in samples)
     n_neg = sum(len(s.negatives) for s in samples)
@@ -125,6 +146,21 @@ def convert(src, dst, to: str | None = None, depth_dir=None, problems: Problems 
                                                     problems=problems)["with_depth"]
     summary["skipped"] = problems.summary()
     return summary
+
+
+def _prediction_ids(pred: pa.Table, gt_ids: set) -> list:
+    """The predictions' image ids in the ground truth's terms.
+
+    ``annotate`` writes its labels into a tree of its own (``image_id``)
+    and names the image each came from (``source_image_id``): against the
+    source dataset the second matches, against a review of that tree the
+    first. The column that matches more ground-truth images is used.
+    """
+    ids = pred.column("image_id").to_pylist()
+    if "source_image_id" not in pred.column_names:
+        return ids
+    source = pred.column("source_image_id").to_pylist()
+    return source if len(gt_ids & set(source)) > len(gt_ids & set(ids)) else ids
 
 
 def _category_columns(table: pa.Table) -> list[str]:
@@ -149,8 +185,9 @@ def evaluate(
         A folder of Cornell label files (the first rectangle of a file is the
         top-ranked one; images need not be there) or a Parquet of predictions
         (``rect_index`` = rank; rows with a ``status`` other than ``ok`` are
-        not predictions). Where the table has ``source_image_id`` (the
-        output of ``annotate``), predictions are matched to ground truth by it.
+        not predictions). Where the table also has ``source_image_id`` (the
+        output of ``annotate``), predictions are matched by whichever of the
+        two ids names more ground-truth images.
     gt : str or Path
         A Cornell or Jacquard folder, or a Parquet table; positives only.
     top_k, iou_threshold, angle_threshold
@@ -161,7 +198,10 @@ def evaluate(
     evaluation : Evaluation
     breakdown : dict
         ``column -> category -> {'images', 'correct', 'accuracy'}`` for every
-        category-like string column of the ground truth or the predictions.
+        category-like string column of the ground truth or the predictions;
+        and, when the ground truth is a human review (``review`` column, see
+        :mod:`pix2grasp.datasets.label_studio`), ``'review'`` -> its
+        :func:`~pix2grasp.datasets.label_studio.review_summary`.
     """
     problems = problems if problems is not None else Problems()
     p = read_rectangle_table(pred, problems, require_images=False)
@@ -169,10 +209,10 @@ def evaluate(
     p_mask = np.array(p.column("label").to_pylist()) == "positive"
     if "status" in p.column_names:
         p_mask &= np.array(p.column("status").to_pylist()) == "ok"
+    review = review_summary(g) if "review" in g.column_names else None
     g_mask = np.array(g.column("label").to_pylist()) == "positive"
     p, g = p.filter(pa.array(p_mask)), g.filter(pa.array(g_mask))
-    # Predictions written into a new tree (annotate) name the image they were made from.
-    p_ids = p.column("source_image_id" if "source_image_id" in p.column_names else "image_id").to_pylist()
+    p_ids = _prediction_ids(p, set(g.column("image_id").to_pylist()))
     result = evaluate_rectangles(
         table_corners(p),
         p_ids,
@@ -192,4 +232,6 @@ def evaluate(
             values = table.column(col).to_pylist()
             mapping = dict(zip(ids[::-1], values[::-1]))  # first row of each image wins
             breakdown[col] = result.breakdown(mapping)
+    if review is not None:
+        breakdown["review"] = review
     return result, breakdown
