@@ -88,7 +88,7 @@ def test_round_trip_through_label_studio_keeps_every_decision(tmp_path):
     for t in tasks:
         scores = [r["score"] for r in t["predictions"][0]["result"]]
         assert scores == sorted(scores, reverse=True)  # best first
-        assert t["data"]["image"].startswith("/data/local-files/?d=01/pcd")
+        assert t["data"]["image"].startswith("/data/local-files/?d=tree/01/pcd")
 
     edited = []
 
@@ -175,3 +175,35 @@ def test_a_task_without_annotation_is_named_and_skipped(tmp_path):
     (tmp_path / "e.json").write_text(json.dumps(tasks))
     s = convert(tmp_path / "e.json", tmp_path / "reviewed")
     assert s["reviewed"] == 2 and "1 tasks not reviewed" in s["skipped"]
+
+
+def test_a_kept_suggestion_with_a_new_region_id_is_still_accepted(tmp_path):
+    ann = _make_annotations(tmp_path)
+    convert(ann, tmp_path / "ls", to="label-studio")
+
+    def edit(n, result):
+        result[0]["id"] = f"new{n}"  # some editors give every region a fresh id when a prediction is kept
+        return result
+
+    (tmp_path / "e.json").write_text(json.dumps(_export(json.loads((tmp_path / "ls" / "tasks.json").read_text()), edit)))
+    s = convert(tmp_path / "e.json", tmp_path / "reviewed")
+    assert s["reviews"] == {"accepted": 8, "edited": 0, "added": 0, "rejected": 0}
+
+
+def test_live_round_trip_with_a_real_label_studio(tmp_path):
+    """Runs benchmarks/label_studio_live.py when Label Studio is installed (LABEL_STUDIO or PATH)."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = os.environ.get("LABEL_STUDIO") or shutil.which("label-studio")
+    if not exe:
+        pytest.skip("label-studio is not installed (set LABEL_STUDIO to its executable to run this check)")
+    ann = _make_annotations(tmp_path)
+    script = Path(__file__).resolve().parent.parent / "benchmarks" / "label_studio_live.py"
+    r = subprocess.run([sys.executable, str(script), str(ann), str(tmp_path / "live"), "--tasks", "3"],
+                       env={**os.environ, "LABEL_STUDIO": exe}, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "round trip exact" in r.stdout

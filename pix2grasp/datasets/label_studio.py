@@ -156,7 +156,7 @@ def _image_size(path: Path) -> tuple[int, int]:
 def _image_url(root: Path, rel: str, image_root: str | None, local_files_root: Path | None) -> str:
     if image_root:
         return f"{image_root.rstrip('/')}/{quote(rel)}"
-    base = local_files_root if local_files_root is not None else root
+    base = local_files_root if local_files_root is not None else root.resolve().parent
     path = (root / rel).resolve().relative_to(base.resolve())
     return f"/data/local-files/?d={quote(path.as_posix())}"
 
@@ -179,7 +179,9 @@ def write_review_project(table, out, image_root: str | None = None, local_files_
         (``/data/local-files/?d=...``) rooted at ``local_files_root``.
     local_files_root : str or Path, optional
         The folder Label Studio serves local files from
-        (``LABEL_STUDIO_LOCAL_FILES_DOCUMENT_ROOT``); default the images' root.
+        (``LABEL_STUDIO_LOCAL_FILES_DOCUMENT_ROOT``); default the folder
+        above the images' root (Label Studio wants its storage, the images'
+        root, to be a subfolder of it).
 
     Returns
     -------
@@ -226,10 +228,12 @@ def write_review_project(table, out, image_root: str | None = None, local_files_
     write_text_atomic(out / "tasks.json", json.dumps(tasks, indent=1))
     write_text_atomic(out / "config.xml", LABEL_CONFIG)
     serving = (f"Images are served under {image_root}.\n" if image_root else
-               "Start Label Studio with local files served from the images' folder:\n"
+               "Start Label Studio with local files served from above the images' folder:\n"
                "  LABEL_STUDIO_LOCAL_FILES_SERVING_ENABLED=true \\\n"
-               f"  LABEL_STUDIO_LOCAL_FILES_DOCUMENT_ROOT={(local_root or root).resolve()} label-studio start\n"
-               "and add a Local Files storage for that folder to the project before importing tasks.json.\n")
+               f"  LABEL_STUDIO_LOCAL_FILES_DOCUMENT_ROOT={(local_root or root.resolve().parent).resolve()} "
+               "label-studio start\n"
+               f"then, in the project, add a Local Files storage with the path {root.resolve()} "
+               "(no sync needed) and import tasks.json.\n")
     write_text_atomic(out / "serving.txt", serving)
     return {"tasks": len(tasks), "predictions": n_regions, "tasks_json": str(out / "tasks.json"),
             "config": str(out / "config.xml"), "serving": str(out / "serving.txt")}
@@ -253,6 +257,12 @@ def _annotation(task: dict) -> dict | None:
     return done[-1] if done else None
 
 
+def _same_params(p: np.ndarray, candidate: dict, atol: float = 1e-6) -> bool:
+    """Whether rectangle ``p`` (5,) is the candidate: centre and sizes within ``atol`` px, angle (mod pi) too."""
+    q = np.array([candidate[k] for k in ("x", "y", "theta", "h", "w")])
+    return bool(np.abs(p[[0, 1, 3, 4]] - q[[0, 1, 3, 4]]).max() < atol and angle_difference(p[2], q[2]) < atol)
+
+
 def _review_task(task: dict, annotation: dict, width: int, height: int) -> list[ReviewedRectangle]:
     data = task["data"]
     candidates = {c["id"]: c for c in data.get("pix2grasp_candidates", [])}
@@ -268,14 +278,17 @@ def _review_task(task: dict, annotation: dict, width: int, height: int) -> list[
             positive = labels[0] != NOT_A_GRASP
             cand = candidates.get(r.get("id"))
             if cand is None:
+                # An editor that gave a kept suggestion a new id: the same geometry still names it.
+                cand = next((q for cid, q in candidates.items() if cid not in seen and _same_params(p, q)), None)
+                r = {**r, "id": cand["id"]} if cand is not None else r
+            if cand is None:
                 out.append(ReviewedRectangle(c, positive, "added", None, None, None))
                 continue
             seen.add(r["id"])
             q = np.array([cand[k] for k in ("x", "y", "theta", "h", "w")])
             shift = float(np.hypot(*(p[:2] - q[:2])))
             turn = float(np.degrees(angle_difference(p[2], q[2])))
-            same = shift < 1e-6 and turn < 1e-6 and np.allclose(p[3:], q[3:], rtol=0, atol=1e-6)
-            review = "rejected" if not positive else ("accepted" if same else "edited")
+            review = "rejected" if not positive else ("accepted" if _same_params(p, cand) else "edited")
             if review == "accepted":
                 c = params_to_corners(q)[0]  # the candidate itself, to the last bit
             out.append(ReviewedRectangle(c, positive, review, int(cand["rect_index"]), shift, turn))
