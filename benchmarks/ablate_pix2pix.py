@@ -32,9 +32,16 @@ import numpy as np
 import torch
 
 from pix2grasp.annotator.scoring import grasp_scores
-from pix2grasp.generators.recipes import PAPER_RECIPE
-from pix2grasp.generators.training import PairData, TrainConfig, build_models, generate_view, load_checkpoint, train
-from pix2grasp.generators.views import VIEWS, first_views
+from pix2grasp.generators.pix2pix.config import PAPER_RECIPE
+from pix2grasp.generators.pix2pix.training import (
+    PairData,
+    TrainConfig,
+    build_models,
+    generate_view,
+    load_checkpoint,
+    train,
+)
+from pix2grasp.generators.pix2pix.views import VIEWS, first_views
 
 # The layer-head recipe the ablation grew up to, spelled out so that changing the default does not move it.
 BASE = dict(head="layer", mask_channel=True, edge_weight=10.0, best_of=6, lambda_l1=1000.0)
@@ -121,8 +128,8 @@ def main():
                                     "trains on the other objects; results are pooled over all held-out images.")
     args = ap.parse_args()
     torch.set_num_threads(2)
-    from pix2grasp.generators.pairs import make_pairs
-    from pix2grasp.generators.scenes import generate_scenes
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
+    from pix2grasp.generators.scenes.render import generate_scenes
 
     args.out.mkdir(parents=True, exist_ok=True)
     pairs = args.out / "pairs"

@@ -18,7 +18,7 @@ def per_image_ms(n=200, size=256, seed=0):
     from pix2grasp.annotator.routing import refine, route, translate_to_centroid
     from pix2grasp.datasets.geometry import params_to_corners
     from pix2grasp.datasets.objects import object_mask, object_shape
-    from pix2grasp.generators.drawing import draw_rectangles
+    from pix2grasp.datasets.drawing import draw_rectangles
 
     rng = np.random.default_rng(seed)
     cases = []

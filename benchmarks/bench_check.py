@@ -14,7 +14,7 @@ from pix2grasp.calibration import calibrate, simulate_observations
 from pix2grasp.datasets import CornellDataset, corners_to_params
 from pix2grasp.datasets.cameras import camera_setup
 from pix2grasp.datasets.images import read_depth
-from pix2grasp.generators.scenes import generate_scenes
+from pix2grasp.generators.scenes.render import generate_scenes
 from pix2grasp.robot_check.feasibility import GraspTargets, check_feasibility, grasp_targets
 
 

@@ -12,7 +12,7 @@ import time
 import torch
 from torch import nn
 
-from pix2grasp.generators.networks import define_D, define_G
+from pix2grasp.generators.pix2pix.networks import define_D, define_G
 
 
 def iteration_time(device, amp=False, size=256, iters=5, warmup=2, channels_last=False):

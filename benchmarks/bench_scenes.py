@@ -7,7 +7,7 @@ import argparse
 import tempfile
 import time
 
-from pix2grasp.generators.scenes import generate_scenes
+from pix2grasp.generators.scenes.render import generate_scenes
 
 
 def main():

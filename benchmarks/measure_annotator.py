@@ -19,8 +19,8 @@ from pix2grasp.annotator.routing import geometric_grasp, refine, route, translat
 from pix2grasp.datasets import CornellDataset, evaluate_rectangles
 from pix2grasp.datasets.geometry import corners_to_params, params_to_corners
 from pix2grasp.datasets.objects import object_mask, object_shape
-from pix2grasp.generators.drawing import draw_rectangles
-from pix2grasp.generators.pairs import crop_for
+from pix2grasp.datasets.drawing import draw_rectangles
+from pix2grasp.generators.pix2pix.pairs import crop_for
 
 
 def measure(root, size=256, crop_size=300, seed=0):
@@ -83,7 +83,7 @@ def main():
     if args.scenes:
         measure(args.scenes)
         return
-    from pix2grasp.generators.scenes import generate_scenes
+    from pix2grasp.generators.scenes.render import generate_scenes
 
     with tempfile.TemporaryDirectory() as d:
         generate_scenes(d, args.count, seed=5, camera=args.camera, workers=2, progress=False)

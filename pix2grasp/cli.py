@@ -8,7 +8,7 @@ import sys
 import click
 
 from .datasets.problems import InputError, Problems
-from .generators.recipes import HEADS, PAPER_RECIPE, RECIPE
+from .generators.pix2pix.config import HEADS, PAPER_RECIPE, RECIPE
 
 
 def _fail(err: Exception) -> None:
@@ -150,8 +150,8 @@ def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out):
               help="I/N: render this machine's share of the COUNT images (same images whatever N).")
 def scenes(out, count, seed, camera, categories, workers, preview, check, stroke, jaw, shard):
     """Render COUNT synthetic Cornell-style scenes with ground-truth grasps into OUT."""
-    from .generators.grasps import Gripper
-    from .generators.scenes import generate_scenes
+    from .datasets.gripper import Gripper
+    from .generators.scenes.render import generate_scenes
 
     try:
         s = generate_scenes(out, count, seed, camera, categories, workers, preview,
@@ -167,7 +167,7 @@ def scenes(out, count, seed, camera, categories, workers, preview, check, stroke
         if k in s:
             click.echo(f"wrote {k} -> {s[k]}")
     if check:
-        from .generators.scene_checks import validate_scenes
+        from .generators.scenes.checks import validate_scenes
 
         v = validate_scenes(out)
         click.echo(f"positives: {v['positives']}, segment crosses object {v['crosses_object']:.1%}, "
@@ -193,8 +193,8 @@ def scenes(out, count, seed, camera, categories, workers, preview, check, stroke
 @click.option("--seed", default=0, show_default=True)
 def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fraction, test_fraction, seed):
     """Write Pix2Pix pairs (aligned A|B layout) from DATASET into OUT."""
-    from .generators.drawing import RectangleStyle
-    from .generators.pairs import make_pairs
+    from .datasets.drawing import RectangleStyle
+    from .generators.pix2pix.pairs import make_pairs
 
     problems = Problems(echo=lambda line: click.echo(line, err=True))
     try:
@@ -241,8 +241,8 @@ def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, ga
           edge_weight, best_of, rotate, val_views, paper, device, amp, resume, seed):
     """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt)."""
     from .annotator.scoring import grasp_scores
-    from .generators.training import TrainConfig
-    from .generators.training import train as train_
+    from .generators.pix2pix.training import TrainConfig
+    from .generators.pix2pix.training import train as train_
 
     recipe = PAPER_RECIPE if paper else {"head": head, "mask_channel": mask_channel, "edge_weight": edge_weight,
                                          "best_of": best_of, "lambda_l1": lambda_l1}
@@ -271,7 +271,7 @@ def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, ga
 @click.option("--seed", default=0, show_default=True)
 def generate(checkpoint, images, out, batch_size, device, stochastic, samples, views, seed):
     """Draw rectangles on every image of IMAGES with a trained CHECKPOINT."""
-    from .generators.inference import generate_folder
+    from .generators.pix2pix.inference import generate_folder
 
     problems = Problems(echo=lambda line: click.echo(line, err=True))
     try:

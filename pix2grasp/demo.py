@@ -81,10 +81,10 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     from .datasets.cornell import CornellDataset, write_cornell_sample
     from .datasets.geometry import params_to_corners
     from .datasets.problems import InputError, Problems
-    from .generators.pairs import make_pairs
-    from .generators.recipes import RECIPE
-    from .generators.scenes import generate_scenes
-    from .generators.training import TrainConfig, train
+    from .generators.pix2pix.pairs import make_pairs
+    from .generators.pix2pix.config import RECIPE
+    from .generators.scenes.render import generate_scenes
+    from .generators.pix2pix.training import TrainConfig, train
     from .robot_check.report import check_labels
 
     cfg = config or DemoConfig()
@@ -143,7 +143,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
         write_table(out / "annotate" / "pix2pix_only.parquet", own)
         alone, alone_break = evaluate(out / "annotate" / "pix2pix_only.parquet", held, problems=quiet)
         base_dir = out / "baseline"
-        from .generators.inference import Pix2PixModel
+        from .generators.pix2pix.inference import Pix2PixModel
 
         model = Pix2PixModel(checkpoint, "cpu")
         for image_id in test_ids:

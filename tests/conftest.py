@@ -33,7 +33,7 @@ def jacquard_sample() -> Path:
 @pytest.fixture(scope="session")
 def tiny_scenes(tmp_path_factory):
     """Eight synthetic scenes (cornell camera), rendered once per test session."""
-    from pix2grasp.generators.scenes import generate_scenes
+    from pix2grasp.generators.scenes.render import generate_scenes
 
     out = tmp_path_factory.mktemp("scenes")
     generate_scenes(out, 8, seed=11, progress=False)
@@ -43,7 +43,7 @@ def tiny_scenes(tmp_path_factory):
 @pytest.fixture(scope="session")
 def tiny_pairs(tiny_scenes, tmp_path_factory):
     """64 px pairs of the tiny scenes, split by object."""
-    from pix2grasp.generators.pairs import make_pairs
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
 
     out = tmp_path_factory.mktemp("pairs")
     make_pairs(tiny_scenes, out, size=64, crop_size=300, split="object", val_fraction=0.25, progress=False)

@@ -14,8 +14,8 @@ from pix2grasp.datasets.crop import SquareCrop
 from pix2grasp.datasets.geometry import params_to_corners
 from pix2grasp.datasets.images import write_rgb
 from pix2grasp.datasets.tables import read_table
-from pix2grasp.generators.drawing import RectangleStyle, draw_rectangles
-from pix2grasp.generators.training import TrainConfig, train
+from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
+from pix2grasp.generators.pix2pix.training import TrainConfig, train
 
 
 @pytest.fixture(scope="module")
@@ -118,8 +118,8 @@ def test_generate_command(tiny_model, tiny_scenes, tmp_path):
 def test_each_view_is_generated_on_the_turned_crop_and_mapped_back(tiny_model, tiny_scenes):
     from pix2grasp.datasets.problems import Problems
     from pix2grasp.datasets.images import list_images
-    from pix2grasp.generators.inference import Pix2PixModel
-    from pix2grasp.generators.views import undo_view, view_image
+    from pix2grasp.generators.pix2pix.inference import Pix2PixModel
+    from pix2grasp.generators.pix2pix.views import undo_view, view_image
 
     model = Pix2PixModel(tiny_model, "cpu")
     *_, nets = model.read_batch(list_images(tiny_scenes / "01")[:2], Problems(echo=None))

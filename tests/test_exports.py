@@ -101,7 +101,7 @@ def test_real_cornell_to_jacquard_and_back_to_cornell_load_with_depth(cornell_sa
 
 
 def test_sharded_scenes_are_the_same_scenes_and_read_as_one_table(tmp_path):
-    from pix2grasp.generators.scenes import generate_scenes
+    from pix2grasp.generators.scenes.render import generate_scenes
 
     for i in (0, 1):
         s = generate_scenes(tmp_path / "s", 4, seed=5, shard=(i, 2), progress=False)

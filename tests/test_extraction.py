@@ -9,7 +9,7 @@ from pix2grasp.annotator.extraction import extract_pose
 from pix2grasp.annotator.routing import geometric_grasp, refine, route, translate_to_centroid
 from pix2grasp.datasets.geometry import angle_difference, params_to_corners
 from pix2grasp.datasets.objects import centroid, object_mask, object_shape
-from pix2grasp.generators.drawing import RectangleStyle, draw_rectangles
+from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
 
 
 def _table(h=240, w=320, seed=0):

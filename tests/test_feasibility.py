@@ -74,7 +74,7 @@ def test_grasp_targets_and_ik_on_the_workspace():
 
 
 def test_check_labels_writes_the_report(tmp_path):
-    from pix2grasp.generators.scenes import generate_scenes
+    from pix2grasp.generators.scenes.render import generate_scenes
     from pix2grasp.robot_check.report import check_labels
 
     generate_scenes(tmp_path / "scenes", 3, seed=4, camera="anukul", progress=False)

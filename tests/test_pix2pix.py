@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from pix2grasp.datasets.problems import InputError
-from pix2grasp.generators.networks import count_parameters, define_D, define_G
-from pix2grasp.generators.training import TrainConfig, load_checkpoint, train
+from pix2grasp.generators.pix2pix.networks import count_parameters, define_D, define_G
+from pix2grasp.generators.pix2pix.training import TrainConfig, load_checkpoint, train
 
 
 def test_parameter_counts_equal_the_reference():
@@ -61,8 +61,8 @@ def test_region_head_draws_the_outline_of_its_region_only():
 
 def test_region_loss_tells_the_edges_apart_by_the_style_colours():
     from pix2grasp.datasets.geometry import params_to_corners
-    from pix2grasp.generators.drawing import RectangleStyle, draw_rectangles, fill_rectangles
-    from pix2grasp.generators.training import _region_l1
+    from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles, fill_rectangles
+    from pix2grasp.generators.pix2pix.training import _region_l1
 
     # Magenta plates, blue openings: the plate colour has red and the opening colour none.
     style = RectangleStyle(opening_color=(0, 0, 255), plate_color=(255, 0, 255), thickness=2)
@@ -80,7 +80,7 @@ def test_region_loss_tells_the_edges_apart_by_the_style_colours():
 
 
 def test_region_head_trains_and_generates(tiny_pairs, tmp_path):
-    from pix2grasp.generators.inference import Pix2PixModel
+    from pix2grasp.generators.pix2pix.inference import Pix2PixModel
 
     s = train(tiny_pairs, tmp_path / "r", _cfg(head="region", mask_channel=True, edge_weight=10.0, best_of=2),
               device="cpu", progress=False)

@@ -8,9 +8,10 @@ import pytest
 
 from pix2grasp.datasets import CornellDataset, corners_to_params
 from pix2grasp.datasets.cameras import CameraSetup
-from pix2grasp.generators.grasps import Gripper, grasps_from_mask
-from pix2grasp.generators.scene_checks import validate_scenes
-from pix2grasp.generators.scenes import generate_scenes
+from pix2grasp.datasets.gripper import Gripper
+from pix2grasp.generators.scenes.grasps import grasps_from_mask
+from pix2grasp.generators.scenes.checks import validate_scenes
+from pix2grasp.generators.scenes.render import generate_scenes
 
 
 def _box_mask(angle_deg, size=(120, 60), shape=(300, 300)):

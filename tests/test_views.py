@@ -4,9 +4,17 @@ import torch
 
 from pix2grasp.annotator.extraction import extract_pose
 from pix2grasp.datasets.geometry import affine, angle_difference, params_to_corners
-from pix2grasp.generators.drawing import RectangleStyle, draw_rectangles
-from pix2grasp.generators.training import PairData
-from pix2grasp.generators.views import VIEW_ORDER, VIEWS, undo_view, undo_view_tensor, view_image, view_matrix, view_tensor
+from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
+from pix2grasp.generators.pix2pix.training import PairData
+from pix2grasp.generators.pix2pix.views import (
+    VIEW_ORDER,
+    VIEWS,
+    undo_view,
+    undo_view_tensor,
+    view_image,
+    view_matrix,
+    view_tensor,
+)
 
 
 def test_views_are_the_eight_distinct_symmetries_and_invert():

@@ -260,7 +260,7 @@ def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mo
         (dropout on), clustered and ranked.
     views : int
         1-8: the generator also runs on that many symmetries of each crop
-        (:data:`~pix2grasp.generators.views.VIEW_ORDER`), mapped back; all
+        (:data:`~pix2grasp.generators.pix2pix.views.VIEW_ORDER`), mapped back; all
         ``samples * views`` outputs vote.
     route_mode : {'auto', 'translate', 'keep'}
     refine_mode : {'fixed', 'measured'}
@@ -287,8 +287,8 @@ def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mo
 
     from ..datasets.progress import progress as progress_bar
     from ..datasets.images import list_images
-    from ..generators.inference import Pix2PixModel
-    from ..generators.views import first_views
+    from ..generators.pix2pix.inference import Pix2PixModel
+    from ..generators.pix2pix.views import first_views
 
     view_list = first_views(views)
     if samples < 1:
@@ -339,7 +339,7 @@ def _write_image_result(out: Path, root: Path, f: Path, cornell_id: str, image, 
                   {"route_reason": lab["route_reason"], "support": lab["support"], **extra})
             for k, lab in enumerate(labels)]
     if overlays:
-        from ..generators.drawing import RectangleStyle, draw_rectangles
+        from ..datasets.drawing import RectangleStyle, draw_rectangles
 
         pic = image
         if ok:

@@ -301,7 +301,7 @@ def extract_pose(
 
     Examples
     --------
-    >>> from pix2grasp.generators.drawing import draw_rectangles
+    >>> from pix2grasp.datasets.drawing import draw_rectangles
     >>> from pix2grasp.datasets.geometry import params_to_corners
     >>> img = draw_rectangles(np.full((120, 160, 3), 200, np.uint8), params_to_corners([80, 60, 0.3, 20, 50]))
     >>> e = extract_pose(img)

@@ -23,7 +23,7 @@ from ..datasets.crop import SquareCrop
 from ..datasets.geometry import corners_to_params, params_to_corners
 from ..datasets.metric import evaluate_rectangles
 from ..datasets.objects import object_shape
-from ..generators.drawing import RectangleStyle
+from ..datasets.drawing import RectangleStyle
 from .annotate import extract_candidates, vote
 from .routing import geometric_grasp, refine, route, translate_to_centroid
 

@@ -1,6 +1,6 @@
 """Grasp-rectangle geometry, vectorised over N rectangles.
 
-Conventions (``DESIGN.md``): image pixels, x right, y down. A rectangle is
+Conventions (README, "Conventions"): image pixels, x right, y down. A rectangle is
 either its corners ``(N, 4, 2)`` in Cornell order or its parameters
 ``(N, 5)`` = ``x, y, theta, h, w`` (the paper's eq. 1):
 

@@ -210,7 +210,7 @@ def evaluate_rectangles(
 
     References
     ----------
-    Jiang, Moseson, Saxena (2011); DESIGN.md "Rectangle metric".
+    Jiang, Moseson, Saxena (2011), as GG-CNN and GR-ConvNet compute it (module docstring).
 
     Examples
     --------

@@ -1,6 +1,6 @@
 """The object in an image: its mask, centroid (image moments) and shape descriptors.
 
-Needed both to place crops (``generators.pairs``) and to find centroids and
+Needed both to place crops (``generators.pix2pix.pairs``) and to find centroids and
 route grasps (``annotator``), so it lives here, below both.
 
 The mask: the table colour is the median of the middle of the view (Cornell's

@@ -1,1 +1,1 @@
-"""pix2grasp.generators."""
+"""Make images: synthetic scenes (``scenes``) and the Pix2Pix generator (``pix2pix``)."""

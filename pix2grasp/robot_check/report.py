@@ -149,7 +149,7 @@ def _write_report(out: Path, summary: dict, result, table: pa.Table, root: Path,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..generators.drawing import RectangleStyle, draw_rectangles
+    from ..datasets.drawing import RectangleStyle, draw_rectangles
 
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)

@@ -8,19 +8,17 @@ frame 7 + :data:`~.kinematics.GRIPPER_TOOL_LENGTH` along z7.
 
 from __future__ import annotations
 
-import os
-import sys
 import tempfile
-from contextlib import contextmanager
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
+from ..datasets.native import quiet_native_output
 from .kinematics import JOINT_NAMES, MOUNT_TO_DH0
 
-__all__ = ["baxter_urdf_path", "BaxterSim", "ReplayResult", "quiet_native_output"]
+__all__ = ["baxter_urdf_path", "BaxterSim", "ReplayResult"]
 
 _URDF_IN_PACKAGE = "share/example-robot-data/robots/baxter_description/urdf/baxter.urdf"
 
@@ -56,24 +54,6 @@ def _resolved_urdf() -> Path:
     if not out.exists():
         write_text_atomic(out, urdf.read_text().replace("package://", f"{share}/"))
     return out
-
-
-@contextmanager
-def quiet_native_output():
-    """Silence C-level stdout/stderr (pybullet prints a warning per URDF link while loading)."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        os.dup2(devnull, 2)
-        yield
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (*saved, devnull):
-            os.close(fd)
 
 
 @dataclass

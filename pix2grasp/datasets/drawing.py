@@ -1,6 +1,6 @@
 """Drawing grasp rectangles onto images, and contact sheets of drawn samples.
 
-Paired Pix2Pix targets use the DESIGN.md colours: opening edges (p0->p1,
+Paired Pix2Pix targets use these colours: opening edges (p0->p1,
 p2->p3) yellow, plate edges (p1->p2, p3->p0) green, drawn after cropping and
 resizing so that lines stay crisp. Colours and thickness are parameters and
 are stored with a trained model so extraction uses the same ones.

@@ -34,12 +34,12 @@ import pyarrow.parquet as pq
 import torch
 from torch import nn
 
-from ..datasets.files import atomic_path
-from ..datasets.geometry import affine
-from ..datasets.images import read_rgb, write_rgb
-from ..datasets.problems import InputError
-from ..datasets.tables import write_table
-from .drawing import RectangleStyle, contact_sheet, draw_rectangles, fill_rectangles
+from ...datasets.files import atomic_path
+from ...datasets.geometry import affine
+from ...datasets.images import read_rgb, write_rgb
+from ...datasets.problems import InputError
+from ...datasets.tables import write_table
+from ...datasets.drawing import RectangleStyle, contact_sheet, draw_rectangles, fill_rectangles
 from .networks import define_D, define_G
 from .views import first_views, undo_view_tensor, view_image, view_matrix, view_tensor
 
@@ -348,7 +348,7 @@ def train(
     summary : dict
         ``step``, ``seconds``, ``seconds_per_step``, last losses and metrics, paths.
     """
-    from ..datasets.progress import progress as progress_bar
+    from ...datasets.progress import progress as progress_bar
 
     rank = int(os.environ.get("RANK", 0))
     world = int(os.environ.get("WORLD_SIZE", 1))

@@ -13,12 +13,12 @@ import numpy as np
 import pyarrow as pa
 import torch
 
-from ..datasets.crop import SquareCrop
-from ..datasets.images import list_images, read_rgb, write_rgb
-from ..datasets.objects import object_mask
-from ..datasets.problems import InputError, Problems
-from ..datasets.tables import write_table
-from .drawing import RectangleStyle
+from ...datasets.crop import SquareCrop
+from ...datasets.images import list_images, read_rgb, write_rgb
+from ...datasets.objects import object_mask
+from ...datasets.problems import InputError, Problems
+from ...datasets.tables import write_table
+from ...datasets.drawing import RectangleStyle
 from .pairs import crop_for
 from .training import TrainConfig, build_models, load_checkpoint, resolve_device, to_uint8
 from .views import first_views, undo_view_tensor, view_tensor
@@ -141,7 +141,7 @@ def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = 
     summary : dict
         ``images``, ``outputs``, ``skipped``, ``manifest``.
     """
-    from ..datasets.progress import progress as progress_bar
+    from ...datasets.progress import progress as progress_bar
 
     problems = problems if problems is not None else Problems()
     if samples < 1:

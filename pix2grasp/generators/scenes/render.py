@@ -28,14 +28,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..datasets.cameras import CAMERAS, LABEL_LEVEL, WORKSPACE, CameraSetup, camera_setup
-from ..datasets.cornell import GraspSample, write_cornell_sample, write_object_ids
-from ..datasets.files import write_text_atomic
-from ..datasets.images import read_rgb, write_depth, write_rgb
-from ..datasets.tables import part_path, samples_to_table, write_table
-from ..datasets.trees import cornell_image_path
-from .grasps import BAXTER_GRIPPER, Gripper, grasps_from_mask
-from .scene_objects import CATEGORIES, build_object, draw_object, mesh_sources
+from ...datasets.cameras import CAMERAS, LABEL_LEVEL, WORKSPACE, CameraSetup, camera_setup
+from ...datasets.cornell import GraspSample, write_cornell_sample, write_object_ids
+from ...datasets.files import write_text_atomic
+from ...datasets.images import read_rgb, write_depth, write_rgb
+from ...datasets.tables import part_path, samples_to_table, write_table
+from ...datasets.trees import cornell_image_path
+from ...datasets.gripper import BAXTER_GRIPPER, Gripper
+from .grasps import grasps_from_mask
+from .objects import CATEGORIES, build_object, draw_object, mesh_sources
 
 __all__ = ["CAMERAS", "camera_setup", "SceneRenderer", "generate_scenes", "image_name", "WORKSPACE"]
 
@@ -79,7 +80,7 @@ class SceneRenderer:
     """
 
     def __init__(self, config: SceneConfig, seed: int):
-        from ..robot_check.simulator import quiet_native_output
+        from ...datasets.native import quiet_native_output
 
         with quiet_native_output():
             import pybullet as p
@@ -429,7 +430,7 @@ def generate_scenes(
     ValueError
         Unknown camera or category, count below 1, or an unwritable folder, before any work.
     """
-    from ..datasets.progress import progress as progress_bar
+    from ...datasets.progress import progress as progress_bar
 
     out = Path(out)
     cats = _check_args(out, count, camera, categories)
@@ -511,7 +512,7 @@ def _write_tables(out: Path, records: list[dict], shard: tuple[int, int]) -> dic
 
 def write_preview(out: Path, records: list[dict], path: Path) -> Path:
     """Contact sheet: images with positives (yellow/green) and negatives (red) drawn."""
-    from .drawing import RectangleStyle, contact_sheet, draw_rectangles
+    from ...datasets.drawing import RectangleStyle, contact_sheet, draw_rectangles
 
     neg_style = RectangleStyle((255, 0, 0), (160, 0, 0), 1)
     images, captions = [], []

@@ -39,32 +39,10 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from ..datasets.geometry import params_to_corners
+from ...datasets.geometry import params_to_corners
+from ...datasets.gripper import BAXTER_GRIPPER, Gripper
 
-__all__ = ["Gripper", "BAXTER_GRIPPER", "GraspLabels", "grasps_from_mask", "box_face_angle_error"]
-
-
-@dataclass(frozen=True)
-class Gripper:
-    """A parallel-jaw gripper, metres.
-
-    Attributes
-    ----------
-    max_opening : float
-        Largest distance between the plates.
-    jaw_size : float
-        Plate (finger) width, the rectangle's ``h``.
-    clearance : float
-        Gap left between each plate and the object when the rectangle is drawn.
-    """
-
-    max_opening: float = 0.10
-    jaw_size: float = 0.02
-    clearance: float = 0.008
-
-
-#: The Baxter electric gripper with its wide finger slots: up to 10 cm open, 2 cm fingers.
-BAXTER_GRIPPER = Gripper()
+__all__ = ["GraspLabels", "grasps_from_mask", "box_face_angle_error"]
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """Paired images for Pix2Pix from any Cornell-format dataset, in the pix2pix "aligned" layout.
 
 A = the image cropped to a square and resized; B = A with one positive
-rectangle drawn (DESIGN.md colours) after cropping, so lines stay crisp.
+rectangle drawn (the colours of :mod:`pix2grasp.datasets.drawing`) after cropping, so lines stay crisp.
 ``OUT/train``, ``OUT/val`` (and ``OUT/test``) hold ``A|B`` side by side,
 readable by the reference pytorch-CycleGAN-and-pix2pix code unchanged;
 ``OUT/pairs.parquet`` maps each pair to its source image, rectangle and crop
@@ -25,15 +25,15 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from ..datasets.convert import read_samples
-from ..datasets.crop import SquareCrop
-from ..datasets.geometry import corners_to_params
-from ..datasets.images import write_rgb
-from ..datasets.objects import centroid, object_mask
-from ..datasets.problems import InputError, Problems
-from ..datasets.splits import image_wise_split, object_wise_split
-from ..datasets.tables import write_table
-from .drawing import RectangleStyle, draw_rectangles
+from ...datasets.convert import read_samples
+from ...datasets.crop import SquareCrop
+from ...datasets.geometry import corners_to_params
+from ...datasets.images import write_rgb
+from ...datasets.objects import centroid, object_mask
+from ...datasets.problems import InputError, Problems
+from ...datasets.splits import image_wise_split, object_wise_split
+from ...datasets.tables import write_table
+from ...datasets.drawing import RectangleStyle, draw_rectangles
 
 __all__ = ["CROP_POLICIES", "crop_for", "make_pairs", "nearest_to_centre"]
 
@@ -127,7 +127,7 @@ def make_pairs(
     InputError
         The dataset has no positive rectangles.
     """
-    from ..datasets.progress import track
+    from ...datasets.progress import track
 
     if targets not in ("all", "one"):
         raise ValueError(f"targets must be 'all' or 'one', got {targets!r}")

@@ -15,8 +15,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..datasets.cameras import CameraSetup
-from ..datasets.images import read_depth
+from ...datasets.cameras import CameraSetup
+from ...datasets.images import read_depth
 
 __all__ = ["validate_scenes"]
 

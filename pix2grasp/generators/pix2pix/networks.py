@@ -29,7 +29,7 @@ import functools
 import torch
 from torch import nn
 
-from .recipes import HEADS
+from .config import HEADS
 
 __all__ = [
     "UnetSkipConnectionBlock",
