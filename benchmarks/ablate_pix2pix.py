@@ -32,21 +32,14 @@ import numpy as np
 import torch
 
 from pix2grasp.annotator.scoring import grasp_scores
-from pix2grasp.generators.pix2pix.config import PAPER_RECIPE
-from pix2grasp.generators.pix2pix.training import (
-    PairData,
-    TrainConfig,
-    build_models,
-    generate_view,
-    load_checkpoint,
-    train,
-)
+from pix2grasp.generators.pix2pix.config import PAPER, TrainConfig
+from pix2grasp.generators.pix2pix.training import PairData, build_models, generate_view, load_checkpoint, train
 from pix2grasp.generators.pix2pix.views import VIEWS, first_views
 
 # The layer-head recipe the ablation grew up to, spelled out so that changing the default does not move it.
 BASE = dict(head="layer", mask_channel=True, edge_weight=10.0, best_of=6, lambda_l1=1000.0)
 CONFIGS = {
-    "paper": dict(PAPER_RECIPE),
+    "paper": dict(PAPER),
     "layer": dict(head="layer", mask_channel=False, edge_weight=0.0, best_of=0, lambda_l1=100.0),
     "layer+mask": dict(head="layer", mask_channel=True, edge_weight=0.0, best_of=0, lambda_l1=100.0),
     "layer+mask+edge": dict(head="layer", mask_channel=True, edge_weight=10.0, best_of=0, lambda_l1=100.0),

@@ -8,7 +8,7 @@ import sys
 import click
 
 from .datasets.problems import InputError, Problems
-from .generators.pix2pix.config import HEADS, PAPER_RECIPE, RECIPE
+from .generators.pix2pix.config import HEADS, PAPER, RECIPE_FIELDS, TrainConfig
 
 
 def _fail(err: Exception) -> None:
@@ -138,7 +138,8 @@ def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out):
 @click.argument("out", type=click.Path())
 @click.option("--count", default=200, show_default=True, help="Number of images.")
 @click.option("--seed", default=0, show_default=True, help="Same seed, same files.")
-@click.option("--camera", type=click.Choice(["cornell", "anukul"]), default="cornell", show_default=True)
+@click.option("--camera", type=click.Choice(["cornell", "anukul"]), default="cornell", show_default=True,
+              help="'cornell': near top-down, as the Cornell rig; 'anukul': the paper's D435 at 45 deg over the table.")
 @click.option("--categories", default="regular,irregular,hollow", show_default=True,
               help="Comma-separated object categories, drawn uniformly.")
 @click.option("--workers", default=1, show_default=True, help="Parallel processes.")
@@ -187,10 +188,11 @@ def scenes(out, count, seed, camera, categories, workers, preview, check, stroke
 @click.option("--thickness", default=2, show_default=True, help="Rectangle line width, px.")
 @click.option("--targets", type=click.Choice(["all", "one"]), default="all", show_default=True,
               help="One pair per positive rectangle, or one per image.")
-@click.option("--split", type=click.Choice(["image", "object"]), default="image", show_default=True)
-@click.option("--val-fraction", default=0.1, show_default=True)
-@click.option("--test-fraction", default=0.0, show_default=True)
-@click.option("--seed", default=0, show_default=True)
+@click.option("--split", type=click.Choice(["image", "object"]), default="image", show_default=True,
+              help="Split images at random, or by object id so that no object is in two splits.")
+@click.option("--val-fraction", default=0.1, show_default=True, help="Share of images (or objects) for val/.")
+@click.option("--test-fraction", default=0.0, show_default=True, help="Share of images (or objects) for test/.")
+@click.option("--seed", default=0, show_default=True, help="Seed of the split.")
 def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fraction, test_fraction, seed):
     """Write Pix2Pix pairs (aligned A|B layout) from DATASET into OUT."""
     from .datasets.drawing import RectangleStyle
@@ -208,46 +210,57 @@ def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fr
     click.echo(s["skipped"])
 
 
+def _config_option(name: str, *decls, **kw):
+    """A ``train`` option whose default and help are the :class:`TrainConfig` field's."""
+    flag = "--" + name.replace("_", "-")
+    return click.option(*(decls or (flag,)), name, default=TrainConfig.default(name), show_default=True,
+                        help=TrainConfig.help(name), **kw)
+
+
 @main.command()
 @click.argument("pairs_dir", metavar="PAIRS", type=click.Path())
 @click.argument("run", type=click.Path())
-@click.option("--steps", default=100_000, show_default=True)
-@click.option("--save-every", default=1000, show_default=True)
-@click.option("--patch", type=click.Choice(["70", "16", "1"]), default="70", show_default=True)
-@click.option("--ngf", default=64, show_default=True)
-@click.option("--ndf", default=64, show_default=True)
-@click.option("--batch-size", default=1, show_default=True)
-@click.option("--lr", default=2e-4, show_default=True)
-@click.option("--gan-mode", type=click.Choice(["vanilla", "lsgan"]), default="vanilla", show_default=True)
-@click.option("--lambda-l1", default=RECIPE["lambda_l1"], show_default=True, help="Weight of the L1 term (the paper: 100).")
-@click.option("--head", type=click.Choice(HEADS), default=RECIPE["head"], show_default=True,
-              help="'image': the paper's U-Net output; 'layer': paint only the rectangle layer over A; "
-                   "'region': paint the rectangle's region and draw its outline over A.")
-@click.option("--mask-channel/--no-mask-channel", default=RECIPE["mask_channel"], show_default=True,
-              help="Feed the object mask as a fourth input channel.")
-@click.option("--edge-weight", default=RECIPE["edge_weight"], show_default=True, help="Extra L1 weight on the rectangle's pixels.")
-@click.option("--best-of", default=RECIPE["best_of"], show_default=True,
-              help="L1 against the nearest of up to K positives of the image (0: the pair's own only).")
-@click.option("--rotate/--no-rotate", default=False, show_default=True,
-              help="Random quarter turns on top of the flip (all eight views of the crop in training).")
-@click.option("--val-views", default=8, show_default=True,
-              help="Views of each validation crop that vote, as annotate --views (1-8).")
-@click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1, one target.")
-@click.option("--device", default="auto", show_default=True)
-@click.option("--amp", is_flag=True, help="Mixed precision on CUDA.")
+@_config_option("steps")
+@_config_option("save_every")
+@_config_option("patch", type=click.Choice(["70", "16", "1"]))
+@_config_option("ngf")
+@_config_option("ndf")
+@_config_option("batch_size")
+@_config_option("lr")
+@_config_option("gan_mode", type=click.Choice(["vanilla", "lsgan"]))
+@_config_option("lambda_l1")
+@_config_option("head", type=click.Choice(HEADS))
+@_config_option("mask_channel", "--mask-channel/--no-mask-channel")
+@_config_option("edge_weight")
+@_config_option("best_of")
+@_config_option("rotate", "--rotate/--no-rotate")
+@_config_option("val_views")
+@_config_option("amp", "--amp/--no-amp")
+@_config_option("seed")
+@click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1 x 100, one "
+                                            "target. An explicit recipe flag that contradicts it is an error.")
+@click.option("--device", default="auto", show_default=True, help="'auto' (CUDA when present), 'cpu', 'cuda', 'cuda:1'.")
 @click.option("--resume", is_flag=True, help="Continue RUN/latest.pt exactly.")
-@click.option("--seed", default=0, show_default=True)
-def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, gan_mode, lambda_l1, head, mask_channel,
-          edge_weight, best_of, rotate, val_views, paper, device, amp, resume, seed):
-    """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt)."""
+@click.pass_context
+def train(ctx, pairs_dir, run, paper, device, resume, **options):
+    """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt).
+
+    The defaults are TrainConfig's (pix2grasp.generators.pix2pix.config): the recipe
+    that won the ablation; --paper gives the paper's.
+    """
+    from click.core import ParameterSource
+
     from .annotator.scoring import grasp_scores
-    from .generators.pix2pix.training import TrainConfig
     from .generators.pix2pix.training import train as train_
 
-    recipe = PAPER_RECIPE if paper else {"head": head, "mask_channel": mask_channel, "edge_weight": edge_weight,
-                                         "best_of": best_of, "lambda_l1": lambda_l1}
-    cfg = TrainConfig(steps=steps, save_every=save_every, patch=int(patch), ngf=ngf, ndf=ndf, batch_size=batch_size,
-                      lr=lr, gan_mode=gan_mode, rotate=rotate, val_views=val_views, amp=amp, seed=seed, **recipe)
+    options["patch"] = int(options["patch"])
+    if paper:
+        clash = [f"--{k.replace('_', '-')}" for k in RECIPE_FIELDS
+                 if ctx.get_parameter_source(k) == ParameterSource.COMMANDLINE and options[k] != PAPER[k]]
+        if clash:
+            raise click.UsageError(f"--paper sets {', '.join(clash)} to the paper's values; give one or the other")
+        options.update(PAPER)
+    cfg = TrainConfig(**options)
     try:
         s = train_(pairs_dir, run, cfg, device=device, resume=resume, score_fn=grasp_scores)
     except (InputError, ValueError) as err:
@@ -262,13 +275,13 @@ def train(pairs_dir, run, steps, save_every, patch, ngf, ndf, batch_size, lr, ga
 @click.argument("checkpoint", type=click.Path())
 @click.argument("images", type=click.Path())
 @click.argument("out", type=click.Path())
-@click.option("--batch-size", default=8, show_default=True)
-@click.option("--device", default="auto", show_default=True)
+@click.option("--batch-size", default=8, show_default=True, help="Images per generator call.")
+@click.option("--device", default="auto", show_default=True, help="'auto' (CUDA when present), 'cpu', 'cuda', ...")
 @click.option("--stochastic", is_flag=True, help="Keep dropout on (the paper's noise).")
 @click.option("--samples", default=1, show_default=True, help="Samples per image with --stochastic.")
 @click.option("--views", default=1, show_default=True,
               help="Also run on up to 8 symmetries of each crop, each output mapped back.")
-@click.option("--seed", default=0, show_default=True)
+@click.option("--seed", default=0, show_default=True, help="Seed of the stochastic samples.")
 def generate(checkpoint, images, out, batch_size, device, stochastic, samples, views, seed):
     """Draw rectangles on every image of IMAGES with a trained CHECKPOINT."""
     from .generators.pix2pix.inference import generate_folder
@@ -311,13 +324,17 @@ def extract(generated, out, inputs, thickness, filled):
 @click.option("--views", default=8, show_default=True,
               help="Symmetries of each crop the generator also runs on (1-8); all outputs vote.")
 @click.option("--route", "route_mode", type=click.Choice(["auto", "translate", "keep"]), default="auto",
-              show_default=True)
-@click.option("--refine", "refine_mode", type=click.Choice(["fixed", "measured"]), default="fixed", show_default=True)
-@click.option("--fallback", type=click.Choice(["none", "geometric"]), default="none", show_default=True)
+              show_default=True, help="'auto': move the label to the centroid of regular, solid objects (the paper's "
+                                      "translation module); 'translate': always; 'keep': never.")
+@click.option("--refine", "refine_mode", type=click.Choice(["fixed", "measured"]), default="fixed", show_default=True,
+              help="'fixed': plate size and opening from the training medians; 'measured': opening from the object "
+                   "mask across the grasp.")
+@click.option("--fallback", type=click.Choice(["none", "geometric"]), default="none", show_default=True,
+              help="An image with no usable generated rectangle gets the geometric baseline (centroid, minor axis).")
 @click.option("--overlays", is_flag=True, help="Overlay PNGs and an HTML contact sheet.")
 @click.option("--shard", default="0/1", show_default=True, help="I/N: this machine's share of the images.")
-@click.option("--device", default="auto", show_default=True)
-@click.option("--batch-size", default=8, show_default=True)
+@click.option("--device", default="auto", show_default=True, help="'auto' (CUDA when present), 'cpu', 'cuda', ...")
+@click.option("--batch-size", default=8, show_default=True, help="Images per generator call.")
 @click.option("--depth", "depth_dir", type=click.Path(), default=None,
               help="Folder of depth images, for images without depth beside them.")
 def annotate(checkpoint, images, out, samples, views, route_mode, refine_mode, fallback, overlays, shard, device,
@@ -351,11 +368,11 @@ def annotate(checkpoint, images, out, samples, views, route_mode, refine_mode, f
 @click.argument("observations", type=click.Path(), required=False)
 @click.option("--intrinsics", type=click.Path(), default=None, help="Intrinsics JSON (fx, fy, cx, cy, width, height).")
 @click.option("--out", type=click.Path(), required=True, help="Where to write calib.json.")
-@click.option("--simulate", is_flag=True, help="Make 40 noisy observations of the 'anukul' set-up instead.")
+@click.option("--simulate", is_flag=True, help="Make --count noisy observations of the 'anukul' set-up instead.")
 @click.option("--count", default=40, show_default=True, help="Simulated observations.")
 @click.option("--noise", default=0.001, show_default=True, help="RMS error of a simulated camera point, m.")
 @click.option("--table-height", default=None, type=float, help="Table top z in the robot frame, m.")
-@click.option("--seed", default=0, show_default=True)
+@click.option("--seed", default=0, show_default=True, help="Seed of the simulated observations.")
 def calibrate(observations, intrinsics, out, simulate, count, noise, table_height, seed):
     """Fit the camera-to-robot transform R_T_C from OBSERVATIONS.csv (or --simulate)."""
     import json as json_
@@ -426,7 +443,7 @@ def check(labels, out, calibration_path, depth_dir, replay, stroke):
 @click.argument("out", type=click.Path(), default="demo-out")
 @click.option("--quick", is_flag=True, help="A smaller run (about 2 minutes).")
 @click.option("--checkpoint", type=click.Path(), default=None, help="Use this model instead of training one.")
-@click.option("--seed", default=0, show_default=True)
+@click.option("--seed", default=0, show_default=True, help="Seed of every stage; the same seed, the same files.")
 def demo(out, quick, checkpoint, seed):
     """Run the whole pipeline on the built-in synthetic default and write OUT/index.html."""
     from .demo import DemoConfig, run_demo

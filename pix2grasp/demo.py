@@ -82,9 +82,9 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     from .datasets.geometry import params_to_corners
     from .datasets.problems import InputError, Problems
     from .generators.pix2pix.pairs import make_pairs
-    from .generators.pix2pix.config import RECIPE
     from .generators.scenes.render import generate_scenes
-    from .generators.pix2pix.training import TrainConfig, train
+    from .generators.pix2pix.config import TrainConfig
+    from .generators.pix2pix.training import train
     from .robot_check.report import check_labels
 
     cfg = config or DemoConfig()
@@ -109,7 +109,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
                                               progress=progress))
     if checkpoint is None:
         tcfg = TrainConfig(steps=cfg.steps, save_every=cfg.save_every, patch=70, ngf=cfg.ngf, ndf=cfg.ndf,
-                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed, **RECIPE)
+                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed)
         stage("train", lambda: train(out / "pairs", out / "run", tcfg, device="auto", resume=True,
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"

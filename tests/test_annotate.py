@@ -15,13 +15,14 @@ from pix2grasp.datasets.geometry import params_to_corners
 from pix2grasp.datasets.images import write_rgb
 from pix2grasp.datasets.tables import read_table
 from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
-from pix2grasp.generators.pix2pix.training import TrainConfig, train
+from pix2grasp.generators.pix2pix.config import TrainConfig
+from pix2grasp.generators.pix2pix.training import train
 
 
 @pytest.fixture(scope="module")
 def tiny_model(tiny_pairs, tmp_path_factory):
     run = tmp_path_factory.mktemp("run")
-    train(tiny_pairs, run, TrainConfig(steps=2, save_every=2, patch=16, ngf=4, ndf=4, batch_size=2, val_images=2),
+    train(tiny_pairs, run, TrainConfig.paper(steps=2, save_every=2, patch=16, ngf=4, ndf=4, batch_size=2, val_images=2),
           device="cpu", progress=False)
     return run / "best.pt"
 

@@ -8,7 +8,8 @@ import torch
 
 from pix2grasp.datasets.problems import InputError
 from pix2grasp.generators.pix2pix.networks import count_parameters, define_D, define_G
-from pix2grasp.generators.pix2pix.training import TrainConfig, load_checkpoint, train
+from pix2grasp.generators.pix2pix.config import TrainConfig
+from pix2grasp.generators.pix2pix.training import load_checkpoint, train
 
 
 def test_parameter_counts_equal_the_reference():
@@ -94,7 +95,7 @@ def test_region_head_trains_and_generates(tiny_pairs, tmp_path):
 def _cfg(**kw):
     base = dict(steps=6, save_every=3, patch=16, ngf=4, ndf=4, batch_size=2, val_images=4, seed=3)
     base.update(kw)
-    return TrainConfig(**base)
+    return TrainConfig.paper(**base)
 
 
 def test_pairs_layout(tiny_pairs):

@@ -1,17 +1,110 @@
-"""Named Pix2Pix training recipes: the ``TrainConfig`` fields that differ between them.
+"""Pix2Pix training options, one source for the library, the command line, the demo and the benchmarks.
 
-``RECIPE`` is the default of ``pix2grasp train`` and of the demo, the best of
-``benchmarks/ablate_pix2pix.py`` at CPU scale: the rectangle-layer head, the
-object mask as a fourth input channel, extra L1 weight on the rectangle's
-pixels, the best-of-6 L1 loss and L1 x 1000. ``PAPER_RECIPE`` is the paper's
-exact one (``train --paper``): the U-Net's own image output, RGB input, plain
-L1 x 100 against one target. ``HEADS`` are the generator outputs to choose
-from; ``region`` (the rectangle's region, drawn as its outline) scored below
-``layer`` at ngf 32 on synthetic scenes but above it with small models and on
-the 20 real Cornell images (README, "The Pix2Pix recipe"). Kept free of torch
-so the command line can read its defaults without loading it.
+``TrainConfig()`` is the default recipe of ``pix2grasp train`` and of the
+demo, the best of ``benchmarks/ablate_pix2pix.py`` at CPU scale: the
+rectangle-layer head, the object mask as a fourth input channel, extra L1
+weight on the rectangle's pixels, the best-of-6 L1 loss and L1 x 1000.
+``TrainConfig.paper()`` is the paper's exact recipe (``train --paper``): the
+U-Net's own image output, RGB input, plain L1 x 100 against one target; the
+fields it changes are :data:`PAPER`. ``HEADS`` are the generator outputs to
+choose from; ``region`` (the rectangle's region, drawn as its outline) scored
+below ``layer`` at ngf 32 on synthetic scenes but above it with small models
+and on the 20 real Cornell images (README, "The Pix2Pix recipe").
+
+Each field's ``metadata['help']`` is the help text of its ``train`` option.
+The module is free of torch so the command line reads it without loading torch.
 """
 
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+
+from ...datasets.drawing import RectangleStyle
+
+__all__ = ["HEADS", "PAPER", "RECIPE_FIELDS", "TrainConfig"]
+
 HEADS = ("image", "layer", "region")
-RECIPE = {"head": "layer", "mask_channel": True, "edge_weight": 10.0, "best_of": 6, "lambda_l1": 1000.0}
-PAPER_RECIPE = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "best_of": 0, "lambda_l1": 100.0}
+#: The recipe fields: what ``--paper`` sets and an explicit flag must not contradict.
+RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "best_of", "lambda_l1")
+#: The paper's values of the recipe fields.
+PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "best_of": 0, "lambda_l1": 100.0}
+
+
+def _opt(default, help: str, **kw):
+    return field(default=default, metadata={"help": help}, **kw)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a run needs and a checkpoint records.
+
+    ``size``, ``crop``, ``crop_size``, ``style``, ``median_h`` and ``median_w``
+    come from the pairs (:meth:`with_pairs`); the rest are training choices,
+    each documented by its ``metadata['help']``. Frozen: derive a changed
+    copy with :func:`dataclasses.replace`.
+
+    Examples
+    --------
+    >>> TrainConfig().head, TrainConfig.paper().head
+    ('layer', 'image')
+    >>> TrainConfig.paper(steps=10).steps
+    10
+    """
+
+    steps: int = _opt(100_000, "Training steps.")
+    save_every: int = _opt(1000, "Validate and checkpoint every N steps.")
+    patch: int = _opt(70, "PatchGAN receptive field, px: 70, 16 or 1 (pixel GAN).")
+    ngf: int = _opt(64, "Generator width (filters in the first layer).")
+    ndf: int = _opt(64, "Discriminator width.")
+    size: int = _opt(256, "Side of A and B, px (from the pairs).")
+    batch_size: int = _opt(1, "Pairs per step.")
+    lr: float = _opt(2e-4, "Adam learning rate.")
+    beta1: float = _opt(0.5, "Adam beta1.")
+    lambda_l1: float = _opt(1000.0, "Weight of the L1 term (the paper: 100).")
+    gan_mode: str = _opt("vanilla", "GAN loss: 'vanilla' (cross-entropy) or 'lsgan' (least squares).")
+    decay_start: float = _opt(0.5, "Share of the steps after which the learning rate decays linearly to 0.")
+    head: str = _opt("layer", "'image': the paper's U-Net output; 'layer': paint only the rectangle layer over A; "
+                              "'region': paint the rectangle's region and draw its outline over A.")
+    mask_channel: bool = _opt(True, "Feed the object mask as a fourth input channel.")
+    edge_weight: float = _opt(10.0, "Extra L1 weight on the rectangle's pixels.")
+    best_of: int = _opt(6, "L1 against the nearest of up to K positives of the image (0: the pair's own only).")
+    label_smoothing: float = _opt(0.0, "Real label for D is 1 - this.")
+    jitter: float = _opt(30 / 256, "Random shift of the crop, as a share of its side.")
+    flip: bool = _opt(True, "Random horizontal flips.")
+    rotate: bool = _opt(False, "Random quarter turns on top of the flip (all eight views of the crop in training).")
+    val_views: int = _opt(8, "Views of each validation crop that vote, as annotate --views (1-8).")
+    seed: int = _opt(0, "Seed of the weights, batches and augmentation.")
+    amp: bool = _opt(False, "Mixed precision on CUDA.")
+    val_images: int = _opt(64, "Validation images scored at each save.")
+    crop: str = _opt("object", "Crop policy (from the pairs).")
+    crop_size: int = _opt(300, "Crop window in source pixels (from the pairs).")
+    style: dict = field(default_factory=lambda: RectangleStyle().to_dict(),
+                        metadata={"help": "Rectangle colours and thickness (from the pairs)."})
+    median_h: float = _opt(0.0, "Median plate size of the training rectangles in the crop, px.")
+    median_w: float = _opt(0.0, "Median opening of the training rectangles in the crop, px.")
+
+    @classmethod
+    def paper(cls, **kw) -> "TrainConfig":
+        """The paper's recipe (:data:`PAPER`), with any other fields given."""
+        return cls(**{**PAPER, **kw})
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrainConfig":
+        """A config from a checkpoint's or ``config.json``'s dict; unknown keys are ignored."""
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in names})
+
+    @classmethod
+    def help(cls, name: str) -> str:
+        """The help text of a field."""
+        return next(f.metadata["help"] for f in fields(cls) if f.name == name)
+
+    @classmethod
+    def default(cls, name: str):
+        """The default of a field."""
+        return getattr(cls(), name)
+
+    def with_pairs(self, meta: dict, median_h: float, median_w: float) -> "TrainConfig":
+        """This config with the crop, size and style of a pairs folder and its rectangles' medians."""
+        return replace(self, size=int(meta["size"]), crop=meta["crop"], crop_size=int(meta["crop_size"]),
+                       style=meta["style"], median_h=float(median_h), median_w=float(median_w))

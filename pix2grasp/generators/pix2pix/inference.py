@@ -20,7 +20,8 @@ from ...datasets.problems import InputError, Problems
 from ...datasets.tables import write_table
 from ...datasets.drawing import RectangleStyle
 from .pairs import crop_for
-from .training import TrainConfig, build_models, load_checkpoint, resolve_device, to_uint8
+from .config import TrainConfig
+from .training import build_models, load_checkpoint, resolve_device, to_uint8
 from .views import first_views, undo_view_tensor, view_tensor
 
 __all__ = ["Pix2PixModel", "generate_folder"]

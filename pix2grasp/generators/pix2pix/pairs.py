@@ -115,6 +115,7 @@ def make_pairs(
         Image-wise or object-wise train/val/test split.
     val_fraction, test_fraction : float
     seed : int
+        Seed of the split.
 
     Returns
     -------

@@ -23,7 +23,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict
 from pathlib import Path
 from typing import Callable
 
@@ -34,73 +34,20 @@ import pyarrow.parquet as pq
 import torch
 from torch import nn
 
+from ...datasets.drawing import RectangleStyle, contact_sheet, draw_rectangles, fill_rectangles
 from ...datasets.files import atomic_path
 from ...datasets.geometry import affine
 from ...datasets.images import read_rgb, write_rgb
 from ...datasets.problems import InputError
 from ...datasets.tables import write_table
-from ...datasets.drawing import RectangleStyle, contact_sheet, draw_rectangles, fill_rectangles
+from .config import TrainConfig
 from .networks import define_D, define_G
 from .views import first_views, undo_view_tensor, view_image, view_matrix, view_tensor
 
-__all__ = ["TrainConfig", "PairData", "train", "load_checkpoint", "save_checkpoint", "resolve_device", "CHECKPOINT_FORMAT"]
+__all__ = ["PairData", "train", "load_checkpoint", "save_checkpoint", "resolve_device", "CHECKPOINT_FORMAT"]
 
 CHECKPOINT_FORMAT = "pix2grasp-pix2pix"
 CHECKPOINT_VERSION = 1
-
-
-@dataclass
-class TrainConfig:
-    """Everything a run needs and a checkpoint records.
-
-    ``size``, ``crop``, ``crop_size``, ``style``, ``median_h`` and ``median_w`` come
-    from the pairs; the rest are training choices. The field defaults are the
-    reference code's; the recipes of :mod:`.recipes` set the loss and head fields.
-    ``head``: ``image`` (the paper's U-Net output), ``layer`` (paint only the rectangle layer) or
-    ``region`` (paint the rectangle's region, drawn as its outline; the L1 is then on the region
-    and the edge colours, not on the image);
-    ``mask_channel``: the object mask as a fourth input channel;
-    ``edge_weight``: extra L1 weight on the rectangle's pixels; ``best_of`` = K > 0: the L1
-    loss is taken against the nearest of up to K positives of the image, not one fixed target;
-    ``rotate``: a random quarter turn of each pair on top of the flip, so that every view of
-    :mod:`.views` is seen in training; ``val_views``: the views validation generates and votes
-    over, as ``annotate --views`` does.
-    """
-
-    steps: int = 100_000
-    save_every: int = 1000
-    patch: int = 70
-    ngf: int = 64
-    ndf: int = 64
-    size: int = 256
-    batch_size: int = 1
-    lr: float = 2e-4
-    beta1: float = 0.5
-    lambda_l1: float = 100.0
-    gan_mode: str = "vanilla"
-    decay_start: float = 0.5
-    head: str = "image"
-    mask_channel: bool = False
-    edge_weight: float = 0.0
-    best_of: int = 0
-    label_smoothing: float = 0.0
-    jitter: float = 30 / 256
-    flip: bool = True
-    rotate: bool = False
-    val_views: int = 8
-    seed: int = 0
-    amp: bool = False
-    val_images: int = 64
-    crop: str = "object"
-    crop_size: int = 300
-    style: dict = field(default_factory=lambda: RectangleStyle().to_dict())
-    median_h: float = 0.0
-    median_w: float = 0.0
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "TrainConfig":
-        names = {f.name for f in fields(cls)}
-        return cls(**{k: v for k, v in d.items() if k in names})
 
 
 def resolve_device(device: str = "auto") -> torch.device:
@@ -366,12 +313,8 @@ def train(
     if len(data) == 0:
         raise InputError(pairs, "no training pairs")
     val = PairData(pairs, "val")
-    meta = data.meta
-    cfg = config
-    cfg.size, cfg.crop, cfg.crop_size = int(meta["size"]), meta["crop"], int(meta["crop_size"])
-    cfg.style = meta["style"]
     h_train, w_train = _sides(data.corners)
-    cfg.median_h, cfg.median_w = float(np.median(h_train)), float(np.median(w_train))
+    cfg = config.with_pairs(data.meta, np.median(h_train), np.median(w_train))
     style = RectangleStyle.from_dict(cfg.style)
 
     torch.manual_seed(cfg.seed)

@@ -1,0 +1,71 @@
+"""Every command through click, as a user types it; every option says what it does."""
+
+import json
+
+import click
+import pyarrow.parquet as pq
+import pytest
+from click.testing import CliRunner
+
+from pix2grasp.cli import main
+from pix2grasp.generators.pix2pix.config import TrainConfig
+
+
+def _ok(args):
+    r = CliRunner().invoke(main, [str(a) for a in args])
+    assert r.exit_code == 0, r.output
+    return r.output
+
+
+def test_every_option_has_help():
+    missing = [f"{name} {p.opts[0]}" for name, cmd in main.commands.items() for p in cmd.params
+               if isinstance(p, click.Option) and not p.help]
+    assert not missing
+
+
+def test_train_options_are_the_configs_defaults():
+    params = {p.name: p for p in main.commands["train"].params}
+    for name in ("steps", "ngf", "head", "mask_channel", "edge_weight", "best_of", "lambda_l1", "val_views"):
+        assert params[name].default == TrainConfig.default(name), name
+        assert params[name].help == TrainConfig.help(name)
+
+
+@pytest.fixture(scope="module")
+def pipeline(tmp_path_factory):
+    """scenes -> pairs -> train (2 steps) through the command line, once."""
+    d = tmp_path_factory.mktemp("cli")
+    out = _ok(["scenes", d / "scenes", "--count", 4, "--seed", 2, "--camera", "anukul", "--check"])
+    assert "4 images" in out and "segment crosses object" in out
+    out = _ok(["pairs", d / "scenes", d / "pairs", "--size", 64, "--crop-size", 200, "--split", "object",
+               "--val-fraction", 0.25])
+    assert "pairs: train" in out
+    out = _ok(["train", d / "pairs", d / "run", "--steps", 2, "--save-every", 2, "--ngf", 4, "--ndf", 4,
+               "--patch", 16, "--batch-size", 2, "--val-views", 1])
+    assert "trained to step 2" in out
+    return d
+
+
+def test_scenes_pairs_and_train_commands(pipeline):
+    config = json.loads((pipeline / "run" / "config.json").read_text())
+    assert config["head"] == "layer" and config["lambda_l1"] == 1000.0 and config["steps"] == 2
+    assert pq.read_table(pipeline / "pairs" / "pairs.parquet").num_rows > 0
+
+
+def test_paper_and_a_contradicting_flag_is_an_error(pipeline, tmp_path):
+    r = CliRunner().invoke(main, ["train", str(pipeline / "pairs"), str(tmp_path / "r"), "--paper", "--head", "layer"])
+    assert r.exit_code != 0 and "--paper sets --head" in r.output
+    out = _ok(["train", pipeline / "pairs", tmp_path / "p", "--paper", "--head", "image", "--steps", 1,
+               "--save-every", 1, "--ngf", 4, "--ndf", 4, "--patch", 1, "--val-views", 1])
+    assert "trained to step 1" in out
+    assert json.loads((tmp_path / "p" / "config.json").read_text())["lambda_l1"] == 100.0
+
+
+def test_annotate_calibrate_and_check_commands(pipeline, tmp_path):
+    out = _ok(["annotate", pipeline / "run" / "best.pt", pipeline / "scenes", tmp_path / "ann", "--views", 1,
+               "--fallback", "geometric", "--route", "translate", "--refine", "measured"])
+    assert "4 images: 4 labelled" in out
+    out = _ok(["calibrate", "--simulate", "--count", 12, "--out", tmp_path / "calib.json"])
+    assert "R_T_C from 12 pairs" in out and "against the true camera pose" in out
+    out = _ok(["check", tmp_path / "ann" / "annotations.parquet", tmp_path / "check", "--calibration",
+               tmp_path / "calib.json"])
+    assert "4 labels on 4 images" in out and (tmp_path / "check" / "report.html").is_file()
