@@ -33,7 +33,9 @@ import torch
 
 from pix2grasp.annotator.scoring import grasp_scores
 from pix2grasp.generators.pix2pix.config import PAPER, TrainConfig
-from pix2grasp.generators.pix2pix.training import PairData, build_models, generate_view, load_checkpoint, train
+from pix2grasp.generators.pix2pix.pairs import PairData
+from pix2grasp.generators.pix2pix.tensors import to_tensor
+from pix2grasp.generators.pix2pix.training import build_models, generate_view, load_checkpoint, train
 from pix2grasp.generators.pix2pix.views import VIEWS, first_views
 
 # The layer-head recipe the ablation grew up to, spelled out so that changing the default does not move it.
@@ -75,7 +77,7 @@ def final_outputs(run: Path, pairs: Path):
     G.eval()
     val = PairData(pairs, "val")
     index = val.first_per_image()
-    a = val.inputs(index, cfg.mask_channel)
+    a = to_tensor(val.inputs(index, cfg.mask_channel))
     with torch.no_grad():
         fake = np.stack([generate_view(G, a, k) for k in first_views(VIEWS)], axis=1)
     return fake, val, index, cfg

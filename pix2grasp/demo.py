@@ -152,7 +152,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
             labels = label_image(img, [], model.style, model.crop(img), median_h=model.config.median_h,
                                  median_w=None, fallback="geometric")
             if labels:
-                write_cornell_sample(base_dir, Path(s.image).name, params_to_corners(labels[0]["params"]))
+                write_cornell_sample(base_dir, Path(s.image).name, params_to_corners(labels[0].params))
         base, base_break = evaluate(base_dir, held, problems=quiet)
         return {"accuracy": result.accuracy, "images": result.images, "correct": result.n_correct,
                 "missing": result.missing, "by_category": breakdown.get("category", {}),

@@ -139,12 +139,34 @@ def test_label_image_clusters_samples_and_maps_back():
     rect = crop.to_crop(params_to_corners([160, 120, np.pi / 2, 14, 56]))
     samples = [draw_rectangles(a, rect, style), draw_rectangles(a, rect + 1.0, style), a]
     labels = label_image(img, samples, style, crop, median_h=10, median_w=40)
-    ok = [x for x in labels if x["status"] == "ok"]
-    assert len(ok) == 1 and ok[0]["support"] == 2
-    assert ok[0]["route"] == "translate"
-    assert ok[0]["params"][:2] == pytest.approx([160.5, 120.5], abs=1.5)
-    assert ok[0]["params"][3] == pytest.approx(10 * 200 / 128)  # the checkpoint's median, in image pixels
-    assert [x["status"] for x in labels if x["status"] != "ok"] == ["no_plate_pixels"]
+    ok = [x for x in labels if x.ok]
+    assert len(ok) == 1 and ok[0].support == 2
+    assert ok[0].route == "translate"
+    assert ok[0].params[:2] == pytest.approx([160.5, 120.5], abs=1.5)
+    assert ok[0].params[3] == pytest.approx(10 * 200 / 128)  # the checkpoint's median, in image pixels
+    assert [x.status for x in labels if not x.ok] == ["no_plate_pixels"]
     clusters = cluster_candidates(np.array([[0, 0, 0, 1, 1], [1, 0, 0.1, 1, 1], [50, 50, 1, 1, 1.0]]),
                                   np.array([0.9, 0.8, 0.7]), distance=5)
     assert [c[1] for c in clusters] == [2, 1]
+
+
+def test_validation_scores_a_known_case_exactly(tiny_pairs):
+    from pix2grasp.annotator.scoring import grasp_scores
+    from pix2grasp.datasets.geometry import corners_to_params
+    from pix2grasp.generators.pix2pix.pairs import PairData
+
+    val = PairData(tiny_pairs, "val")
+    cfg = TrainConfig().with_pairs(val.meta, 10.0, 20.0)
+    style = RectangleStyle.from_dict(cfg.style)
+    index = np.arange(len(val))
+    drawn = np.stack([draw_rectangles(val.A[i], val.corners[i][None], style) for i in index])
+    right = grasp_scores(drawn, val, index, cfg)
+    assert right["images"] == len(val) >= 2
+    assert right["accuracy_raw"] == 1.0 and right["reject_rate"] == 0.0  # ground truth drawn reads back as itself
+    # The same rectangles turned by 90 degrees about their centres: every angle is off, nothing is right.
+    p = corners_to_params(val.corners)
+    turned = params_to_corners(np.column_stack([p[:, :2], p[:, 2] + np.pi / 2, p[:, 3:]]))
+    wrong = grasp_scores(np.stack([draw_rectangles(val.A[i], turned[i][None], style) for i in index]), val, index, cfg)
+    assert wrong["accuracy_raw"] == 0.0 and wrong["accuracy_refined"] == 0.0 and wrong["accuracy"] == 0.0
+    # Validation's pipeline accuracy is label_image's: the same labels, scored the same way.
+    assert 0.0 <= right["baseline_accuracy"] <= 1.0 and right["accuracy"] >= wrong["accuracy"]

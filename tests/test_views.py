@@ -5,7 +5,7 @@ import torch
 from pix2grasp.annotator.extraction import extract_pose
 from pix2grasp.datasets.geometry import affine, angle_difference, params_to_corners
 from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
-from pix2grasp.generators.pix2pix.training import PairData
+from pix2grasp.generators.pix2pix.pairs import PairData
 from pix2grasp.generators.pix2pix.views import (
     VIEW_ORDER,
     VIEWS,
@@ -63,17 +63,16 @@ def test_training_turns_keep_image_mask_and_rectangles_together():
         rng = np.random.default_rng(seed)
         batch = data.batch([0], rng, RectangleStyle(), jitter=0.0, flip=True, mask_channel=True,
                            alternatives=2, rotate=True, regions=True)
-        a, b = batch["a"], batch["b"]
-        assert batch["targets"].shape == (1, 2, 3, s, s) and batch["regions"].shape == (1, 2, 1, s, s)
-        rgb = ((a[0, :3].permute(1, 2, 0).numpy() + 1) * 127.5).round()
-        mask = a[0, 3].numpy() > 0
+        a, b = batch["a"], batch["targets"][:, 0]
+        assert batch["targets"].shape == (1, 2, s, s, 3) and batch["regions"].shape == (1, 2, s, s, 1)
+        rgb = a[0, ..., :3].astype(float)
+        mask = a[0, ..., 3] > 127
         assert np.array_equal(mask, rgb[..., 1] < 100)  # the mask turned with the image
-        assert torch.equal(batch["targets"][0, 0], b[0])  # the best-of targets turned with it
-        drawn = (b[0] - a[0, :3]).abs().amax(0).numpy() > 0.05
+        drawn = np.abs(b[0].astype(int) - a[0, ..., :3].astype(int)).max(-1) > 6
         ys, xs = np.nonzero(drawn)
         oy, ox = np.nonzero(mask)
         assert abs(xs.mean() - ox.mean()) < 2 and abs(ys.mean() - oy.mean()) < 2  # the rectangle is on the object
-        ry, rx = np.nonzero(batch["regions"][0, 0, 0].numpy())
+        ry, rx = np.nonzero(batch["regions"][0, 0, ..., 0])
         assert abs(rx.mean() - xs.mean()) < 1 and abs(ry.mean() - ys.mean()) < 1  # and so is its region
         assert drawn[ry, rx].mean() < 0.8  # a filled region, not the outline
         turns.add((round(ox.mean()), round(oy.mean())))

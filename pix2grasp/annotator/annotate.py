@@ -30,7 +30,7 @@ as one table (``pix2grasp merge`` joins it into one file).
 from __future__ import annotations
 
 import json
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +47,7 @@ from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entr
 from .extraction import extract_pose
 from .routing import ROUTES, geometric_grasp, refine, route, translate_to_centroid
 
-__all__ = ["extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image"]
+__all__ = ["Label", "extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image"]
 
 
 def _rows(image_rel, image_id, params, status, score, source, route_name, rect_index, extra=None):
@@ -187,8 +187,46 @@ def vote(params: np.ndarray, scores: np.ndarray):
     return cluster_candidates(params, scores, 0.5 * float(np.median(params[:, 4])))
 
 
+@dataclass(frozen=True)
+class Label:
+    """One label of an image, as the annotator hands it on.
+
+    Attributes
+    ----------
+    params : ndarray, shape (5,)
+        ``x, y, theta, h, w`` in image pixels; NaN for a rejected candidate.
+    status : str
+        ``ok``, or why the candidate's extraction failed (``extract_pose``'s statuses).
+    score : float
+        Mean extraction score of the candidates that voted for it.
+    source : str
+        ``pix2pix`` or ``geometric`` (the fallback).
+    route : str
+        ``translate`` (moved to the object's centroid) or ``keep``.
+    route_reason : str
+        Why the object was routed so (``routing.route``).
+    support : int
+        How many generated candidates agreed on it.
+    voted : ndarray, shape (5,)
+        The candidates' mean before routing and refinement (the generator's own rectangle).
+    """
+
+    params: np.ndarray
+    status: str
+    score: float
+    source: str
+    route: str
+    route_reason: str
+    support: int
+    voted: np.ndarray
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
-                median_w=None, fallback=None, max_labels=5):
+                median_w=None, fallback=None, max_labels=5, mask=None, filled=True) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -206,12 +244,22 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         Training medians in crop pixels (fixed refinement).
     fallback : {None, 'geometric'}
     max_labels : int
+    mask : ndarray, shape (H, W), bool, optional
+        The object mask of ``image`` when it is known (validation crops carry
+        theirs); by default it is found around each candidate.
+    filled : bool
+        Read a mark with no readable outline as a filled patch (see ``extract_pose``).
 
     Returns
     -------
-    labels : list of dict
-        ``params`` (5,) in image pixels, ``status``, ``score``, ``source``, ``route``,
-        ``route_reason``, ``support``; labels with status ``ok`` first.
+    labels : list of Label
+        Labels with status ``ok`` first (best-supported first), then one per
+        rejected candidate.
+
+    References
+    ----------
+    The paper's pipeline after the generator: pose extraction (Algorithm 1),
+    Pose Translation of regular objects to the centroid, refinement.
     """
     if route_mode not in ROUTES:
         raise ValueError(f"route must be one of {', '.join(ROUTES)}, got {route_mode!r}")
@@ -219,27 +267,25 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     scale = 1.0 / crop.factor
     h_img = median_h * scale if median_h else None
     w_img = median_w * scale if median_w else None
-    corners, scores, statuses = extract_candidates(candidates, a, style)
-    rejected = [{"params": np.full(5, np.nan), "status": st, "score": 0.0, "source": "pix2pix", "route": "",
-                 "route_reason": "", "support": 1} for st in statuses]
+    corners, scores, statuses = extract_candidates(candidates, a, style, filled=filled)
+    nothing = np.full(5, np.nan)
+    rejected = [Label(nothing, st, 0.0, "pix2pix", "", "", 1, nothing) for st in statuses]
     labels = []
     if len(corners):
         params = corners_to_params(crop.to_source(corners))
         for mean, support, score in vote(params, scores)[:max_labels]:
-            mask = object_mask(image, point=mean[:2])
-            shape = object_shape(mask)
+            obj = mask if mask is not None else object_mask(image, point=mean[:2])
+            shape = object_shape(obj)
             kind, why = route(shape)
             do_translate = route_mode == "translate" or (route_mode == "auto" and kind == "regular")
             p = translate_to_centroid(mean, shape.centroid) if do_translate and shape is not None else mean[None]
-            p = refine(p, refine_mode, h_img, w_img if refine_mode == "fixed" else None, mask)[0]
-            labels.append({"params": p, "status": "ok", "score": score, "source": "pix2pix",
-                           "route": "translate" if do_translate else "keep", "route_reason": why, "support": support})
+            p = refine(p, refine_mode, h_img, w_img if refine_mode == "fixed" else None, obj)[0]
+            labels.append(Label(p, "ok", score, "pix2pix", "translate" if do_translate else "keep", why, support, mean))
     if not labels and fallback == "geometric":
-        shape = object_shape(object_mask(image))
+        shape = object_shape(mask if mask is not None else object_mask(image))
         if shape is not None:
             p = geometric_grasp(shape, h=h_img or 20.0)  # the baseline: opening = the minor extent + clearance
-            labels.append({"params": p, "status": "ok", "score": 0.0, "source": "geometric", "route": "translate",
-                           "route_reason": "fallback", "support": 0})
+            labels.append(Label(p, "ok", 0.0, "geometric", "translate", "fallback", 0, p))
     return labels + rejected
 
 
@@ -329,21 +375,21 @@ def _write_image_result(out: Path, root: Path, f: Path, cornell_id: str, image, 
                         depth_dir) -> None:
     rel = f.relative_to(root).as_posix()
     source = GraspSample(image_id=image_id_for_image(f.name), image=rel, root=root)
-    ok = [lab for lab in labels if lab["status"] == "ok"]
+    ok = [lab for lab in labels if lab.ok]
     entry = GraspSample(image_id=cornell_id, image=cornell_image_path(cornell_id), root=out)
     if ok:
-        corners = params_to_corners(np.array([x["params"] for x in ok]))
+        corners = params_to_corners(np.array([x.params for x in ok]))
         entry = write_cornell_entry(out, cornell_id, replace(source, positives=corners), depth_dir)
     extra = {"source_image": rel, "source_image_id": source.image_id, "depth": entry.depth}
-    rows = [_rows(entry.image, cornell_id, lab["params"], lab["status"], lab["score"], lab["source"], lab["route"], k,
-                  {"route_reason": lab["route_reason"], "support": lab["support"], **extra})
+    rows = [_rows(entry.image, cornell_id, lab.params, lab.status, lab.score, lab.source, lab.route, k,
+                  {"route_reason": lab.route_reason, "support": lab.support, **extra})
             for k, lab in enumerate(labels)]
     if overlays:
         from ..datasets.drawing import RectangleStyle, draw_rectangles
 
         pic = image
         if ok:
-            pic = draw_rectangles(image, params_to_corners(np.array([x["params"] for x in ok])),
+            pic = draw_rectangles(image, corners,
                                   RectangleStyle(style.opening_color, style.plate_color, 2), antialias=True)
         write_rgb(out / "overlays" / f"{f.stem}_overlay.png", pic)
     # Written last: the record marks the image as finished, so an interrupted run resumes here.

@@ -1,18 +1,19 @@
 """Grasp accuracy of generated crops: what Pix2Pix validation and the ablations report.
 
-For each validation image the generated crop's rectangle is extracted,
+For each validation image the generated crops' rectangles are extracted,
 mapped back to the source image's pixels and scored with the rectangle
-metric against every ground-truth positive of that image, three ways:
+metric against every ground-truth positive of that image:
 
-* ``accuracy_raw`` - the extracted rectangle as drawn (a rejected extraction counts wrong);
+* ``accuracy`` - what ``annotate`` writes: the crops go through
+  :func:`~.annotate.label_image` (vote, route, move regular objects to the
+  centroid, refine) with the crop's own object mask, and its first label is scored;
+* ``accuracy_raw`` - the voted rectangle as drawn (a rejected extraction counts wrong);
 * ``accuracy_refined`` - its h and w set to the training medians, its
-  position and angle the generator's own;
-* ``accuracy`` - what ``annotate`` writes: routed automatically, moved to the
-  object's centroid when regular (the paper's Pose Translation), refined;
-  with ``accuracy_refined`` it separates the angle the generator got right
-  from its placement;
-* ``baseline_accuracy`` - the geometric baseline (centroid, opening across
-  the minor axis, the training median plate size), the floor to beat.
+  position and angle the generator's own; with ``accuracy`` it separates
+  the angle the generator got right from its placement;
+* ``baseline_accuracy`` - the geometric baseline (``label_image`` with no
+  candidate and the geometric fallback: centroid, opening across the minor
+  axis, the training median plate size), the floor to beat.
 """
 
 from __future__ import annotations
@@ -20,12 +21,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..datasets.crop import SquareCrop
-from ..datasets.geometry import corners_to_params, params_to_corners
-from ..datasets.metric import evaluate_rectangles
-from ..datasets.objects import object_shape
 from ..datasets.drawing import RectangleStyle
-from .annotate import extract_candidates, vote
-from .routing import geometric_grasp, refine, route, translate_to_centroid
+from ..datasets.geometry import params_to_corners
+from ..datasets.metric import evaluate_rectangles
+from .annotate import label_image
+from .routing import refine
 
 __all__ = ["grasp_scores"]
 
@@ -66,22 +66,21 @@ def grasp_scores(fake: np.ndarray, val, index, cfg, filled: bool = True) -> dict
         g = np.asarray(row["gt_corners"], dtype=float).reshape(-1, 4, 2)
         gt.append(g)
         gt_ids += [image_id] * len(g)
-        mask = val.mask[i] > 127
-        shape = object_shape(mask)
-        corners, scores, _ = extract_candidates(fake[k], val.A[i], style, filled=filled)
-        if len(corners):
-            params = vote(corners_to_params(corners), scores)[0][0][None]
-            preds["raw"].append((image_id, crop.to_source(params_to_corners(params))))
-            sized = refine(params, "fixed", h=cfg.median_h, w=cfg.median_w)
+        # label_image in the crop's own frame, with the crop's mask: the annotator's path, at validation's cost.
+        frame = SquareCrop(0, 0, val.size, val.size)
+        common = dict(median_h=cfg.median_h, median_w=cfg.median_w, mask=val.mask[i] > 127, max_labels=1)
+        labels = [lab for lab in label_image(val.A[i], list(fake[k]), style, frame, filled=filled, **common) if lab.ok]
+        if labels:
+            voted = labels[0].voted[None]
+            preds["pipeline"].append((image_id, crop.to_source(params_to_corners(labels[0].params[None]))))
+            preds["raw"].append((image_id, crop.to_source(params_to_corners(voted))))
+            sized = refine(voted, "fixed", h=cfg.median_h, w=cfg.median_w)
             preds["refined"].append((image_id, crop.to_source(params_to_corners(sized))))
-            if shape is not None and route(shape)[0] == "regular":
-                sized = translate_to_centroid(sized, shape.centroid)
-            preds["pipeline"].append((image_id, crop.to_source(params_to_corners(sized))))
         else:
             rejected += 1
-        if shape is not None:
-            base = geometric_grasp(shape, h=cfg.median_h)
-            preds["baseline"].append((image_id, crop.to_source(params_to_corners(base))))
+        base = label_image(val.A[i], [], style, frame, fallback="geometric", **common)
+        if base:
+            preds["baseline"].append((image_id, crop.to_source(params_to_corners(base[0].params[None]))))
     gt = np.concatenate(gt) if gt else np.zeros((0, 4, 2))
     out = {"images": len(index), "reject_rate": rejected / max(len(index), 1)}
     for key, name in (("raw", "accuracy_raw"), ("refined", "accuracy_refined"), ("pipeline", "accuracy"),

@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from .cornell import GraspSample, image_id_for_image, write_cornell_sample, write_object_ids
+from .cornell import GraspSample, write_cornell_sample, write_object_ids
 from .depth import find_depth
 from .files import link_or_copy
 from .images import read_depth, read_rgb, write_depth, write_rgb

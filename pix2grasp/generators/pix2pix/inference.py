@@ -21,7 +21,8 @@ from ...datasets.tables import write_table
 from ...datasets.drawing import RectangleStyle
 from .pairs import crop_for
 from .config import TrainConfig
-from .training import build_models, load_checkpoint, resolve_device, to_uint8
+from .tensors import to_tensor, to_uint8
+from .training import build_models, load_checkpoint, resolve_device
 from .views import first_views, undo_view_tensor, view_tensor
 
 __all__ = ["Pix2PixModel", "generate_folder"]
@@ -113,7 +114,7 @@ class Pix2PixModel:
         -------
         ndarray, shape (N, S, S, 3), uint8
         """
-        x = torch.from_numpy(np.stack(net_inputs)).permute(0, 3, 1, 2).float().to(self.device) / 127.5 - 1
+        x = to_tensor(np.stack(net_inputs), self.device)
         if stochastic:
             torch.manual_seed(seed)
             for m in self.G.modules():  # dropout on, BatchNorm statistics frozen

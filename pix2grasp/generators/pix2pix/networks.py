@@ -26,10 +26,12 @@ from __future__ import annotations
 
 import functools
 
+import numpy as np
 import torch
 from torch import nn
 
 from .config import HEADS
+from .tensors import to_tensor
 
 __all__ = [
     "UnetSkipConnectionBlock",
@@ -152,8 +154,8 @@ class RectangleLayerGenerator(nn.Module):
         super().__init__()
         self.unet = unet
         self.outline = outline
-        self.register_buffer("plate", torch.tensor(plate_color, dtype=torch.float32).view(1, 3, 1, 1) / 127.5 - 1)
-        self.register_buffer("opening", torch.tensor(opening_color, dtype=torch.float32).view(1, 3, 1, 1) / 127.5 - 1)
+        self.register_buffer("plate", to_tensor(np.reshape(plate_color, (1, 1, 1, 3)).astype(np.float32)))
+        self.register_buffer("opening", to_tensor(np.reshape(opening_color, (1, 1, 1, 3)).astype(np.float32)))
 
     def forward(self, x, with_layers: bool = False):
         out = self.unet(x)  # tanh output in [-1, 1]

@@ -22,20 +22,23 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pyarrow as pa
+import pyarrow.parquet as pq
 
 from ...datasets.convert import read_samples
 from ...datasets.crop import SquareCrop
-from ...datasets.geometry import corners_to_params
-from ...datasets.images import write_rgb
+from ...datasets.drawing import RectangleStyle, draw_rectangles, fill_rectangles
+from ...datasets.geometry import affine, corners_to_params
+from ...datasets.images import read_rgb, write_rgb
 from ...datasets.objects import centroid, object_mask
 from ...datasets.problems import InputError, Problems
 from ...datasets.splits import image_wise_split, object_wise_split
 from ...datasets.tables import write_table
-from ...datasets.drawing import RectangleStyle, draw_rectangles
+from .views import view_image, view_matrix
 
-__all__ = ["CROP_POLICIES", "crop_for", "make_pairs", "nearest_to_centre"]
+__all__ = ["CROP_POLICIES", "PairData", "crop_for", "make_pairs", "nearest_to_centre"]
 
 CROP_POLICIES = ("object", "center", "labels")
 
@@ -191,3 +194,107 @@ def make_pairs(
         "manifest": str(out / "pairs.parquet"),
         "skipped": problems.summary(),
     }
+
+
+class PairData:
+    """Pairs held in memory as A images, masks and rectangle corners (crop pixels).
+
+    Parameters
+    ----------
+    root : str or Path
+        A folder written by :func:`~.pairs.make_pairs`.
+    split : str
+        ``train``, ``val`` or ``test``.
+    """
+
+    def __init__(self, root, split: str = "train"):
+        self.root = Path(root)
+        manifest = self.root / "pairs.parquet"
+        if not manifest.is_file():
+            raise InputError(self.root, "no pairs.parquet here: make pairs with `pix2grasp pairs` first")
+        table = pq.read_table(manifest)
+        meta = json.loads((table.schema.metadata or {}).get(b"pix2grasp_pairs", b"{}"))
+        self.meta = meta
+        rows = [r for r in table.to_pylist() if r["split"] == split]
+        self.rows = rows
+        n = len(rows)
+        size = int(meta.get("size", 256))
+        self.size = size
+        self.A = np.zeros((n, size, size, 3), np.uint8)
+        self.mask = np.zeros((n, size, size), np.uint8)
+        for i, r in enumerate(rows):
+            ab = read_rgb(self.root / r["pair"])
+            self.A[i] = ab[:, :size]
+            self.mask[i] = read_rgb(self.root / "masks" / r["pair"])[..., 0]
+        self.corners = np.array([r["corners"] for r in rows], dtype=np.float64).reshape(n, 4, 2)
+        # Every positive of each pair's image, in crop pixels: the targets of the best-of loss.
+        self.positives = []
+        for r in rows:
+            f = size / r["crop_size"]
+            g = np.asarray(r["gt_corners"], dtype=np.float64).reshape(-1, 4, 2)
+            self.positives.append(affine(g, [[f, 0, -r["crop_x0"] * f], [0, f, -r["crop_y0"] * f]]))
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
+              mask_channel: bool, alternatives: int = 0, rotate: bool = False, regions: bool = False) -> dict:
+        """Augmented pixels: jitter-crop, flip (and turn) A and the rectangles, then draw the targets.
+
+        Returns
+        -------
+        batch : dict of ndarray
+            ``a`` (N, S, S, C) uint8, A with the mask as a fourth channel when asked;
+            ``targets`` (N, K, S, S, 3) uint8, A with each of K = max(``alternatives``, 1)
+            positives of the pair's image (the pair's own first, repeated to fill:
+            ``targets[:, 0]`` is B), for the best-of L1 loss; with ``regions``,
+            ``regions`` (N, K, S, S, 1) float32, the targets' rectangles filled, in [0, 1].
+            :func:`~.tensors.to_tensor` makes network tensors of them.
+        """
+        s = self.size
+        k = max(alternatives, 1)
+        load = int(round(s * (1 + jitter)))
+        out = {"a": [], "targets": [], "regions": []}
+        for i in index:
+            a, m = self.A[i], self.mask[i]
+            # The pair's rectangle first, then the alternatives: one stack, moved together.
+            rects = np.concatenate([self.corners[i : i + 1], self.positives[i][:alternatives]])
+            if load > s:
+                a = cv2.resize(a, (load, load), interpolation=cv2.INTER_LINEAR)
+                m = cv2.resize(m, (load, load), interpolation=cv2.INTER_NEAREST)
+                ox, oy = (int(v) for v in rng.integers(0, load - s + 1, 2))
+                a, m = a[oy : oy + s, ox : ox + s], m[oy : oy + s, ox : ox + s]
+                f = load / s
+                rects = affine(rects, [[f, 0, -ox], [0, f, -oy]])
+            if flip and rng.random() < 0.5:
+                a, m = a[:, ::-1], m[:, ::-1]
+                rects = affine(rects, [[-1, 0, s], [0, 1, 0]])
+            if rotate:
+                q = int(rng.integers(0, 4))
+                a, m = view_image(a, q), view_image(m[..., None], q)[..., 0]
+                rects = affine(rects, view_matrix(q, s))
+            rects = (list(rects[:1]) + list(rects[1:]) * k)[:k]
+            out["targets"].append(np.stack([draw_rectangles(a, r[None], style) for r in rects]))
+            if regions:
+                out["regions"].append(np.stack([fill_rectangles((s, s), r[None])[..., None] for r in rects]))
+            if mask_channel:
+                a = np.concatenate([a, m[..., None]], axis=2)
+            out["a"].append(np.ascontiguousarray(a))
+        batch = {"a": np.stack(out["a"]), "targets": np.stack(out["targets"])}
+        if regions:
+            batch["regions"] = np.stack(out["regions"]).astype(np.float32)
+        return batch
+
+    def first_per_image(self) -> np.ndarray:
+        """Indices (sorted) of each image's first pair: one pair per image, for validation."""
+        firsts = {}
+        for i, r in enumerate(self.rows):
+            firsts.setdefault(r["image_id"], i)
+        return np.array(sorted(firsts.values()), dtype=int)
+
+    def inputs(self, index, mask_channel: bool) -> np.ndarray:
+        """Un-augmented A (with the mask channel when asked), (N, S, S, C) uint8."""
+        a = self.A[index]
+        if mask_channel:
+            a = np.concatenate([a, self.mask[index][..., None]], axis=3)
+        return a

@@ -27,24 +27,24 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Callable
 
-import cv2
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import torch
 from torch import nn
 
-from ...datasets.drawing import RectangleStyle, contact_sheet, draw_rectangles, fill_rectangles
+from ...datasets.drawing import RectangleStyle, contact_sheet, draw_rectangles
 from ...datasets.files import atomic_path
-from ...datasets.geometry import affine
-from ...datasets.images import read_rgb, write_rgb
+from ...datasets.images import write_rgb
 from ...datasets.problems import InputError
 from ...datasets.tables import write_table
 from .config import TrainConfig
 from .networks import define_D, define_G
-from .views import first_views, undo_view_tensor, view_image, view_matrix, view_tensor
+from .pairs import PairData
+from .tensors import to_tensor, to_uint8
+from .views import first_views, undo_view_tensor, view_tensor
 
-__all__ = ["PairData", "train", "load_checkpoint", "save_checkpoint", "resolve_device", "CHECKPOINT_FORMAT"]
+__all__ = ["train", "load_checkpoint", "save_checkpoint", "resolve_device", "CHECKPOINT_FORMAT"]
 
 CHECKPOINT_FORMAT = "pix2grasp-pix2pix"
 CHECKPOINT_VERSION = 1
@@ -55,111 +55,6 @@ def resolve_device(device: str = "auto") -> torch.device:
     if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     return torch.device(device)
-
-
-class PairData:
-    """Pairs held in memory as A images, masks and rectangle corners (crop pixels).
-
-    Parameters
-    ----------
-    root : str or Path
-        A folder written by :func:`~.pairs.make_pairs`.
-    split : str
-        ``train``, ``val`` or ``test``.
-    """
-
-    def __init__(self, root, split: str = "train"):
-        self.root = Path(root)
-        manifest = self.root / "pairs.parquet"
-        if not manifest.is_file():
-            raise InputError(self.root, "no pairs.parquet here: make pairs with `pix2grasp pairs` first")
-        table = pq.read_table(manifest)
-        meta = json.loads((table.schema.metadata or {}).get(b"pix2grasp_pairs", b"{}"))
-        self.meta = meta
-        rows = [r for r in table.to_pylist() if r["split"] == split]
-        self.rows = rows
-        n = len(rows)
-        size = int(meta.get("size", 256))
-        self.size = size
-        self.A = np.zeros((n, size, size, 3), np.uint8)
-        self.mask = np.zeros((n, size, size), np.uint8)
-        for i, r in enumerate(rows):
-            ab = read_rgb(self.root / r["pair"])
-            self.A[i] = ab[:, :size]
-            self.mask[i] = read_rgb(self.root / "masks" / r["pair"])[..., 0]
-        self.corners = np.array([r["corners"] for r in rows], dtype=np.float64).reshape(n, 4, 2)
-        # Every positive of each pair's image, in crop pixels: the targets of the best-of loss.
-        self.positives = []
-        for r in rows:
-            f = size / r["crop_size"]
-            g = np.asarray(r["gt_corners"], dtype=np.float64).reshape(-1, 4, 2)
-            self.positives.append(affine(g, [[f, 0, -r["crop_x0"] * f], [0, f, -r["crop_y0"] * f]]))
-
-    def __len__(self) -> int:
-        return len(self.rows)
-
-    def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
-              mask_channel: bool, alternatives: int = 0, rotate: bool = False, regions: bool = False) -> dict:
-        """Augmented tensors in [-1, 1]: jitter-crop, flip (and turn) A and the rectangles, then draw B.
-
-        Returns
-        -------
-        batch : dict
-            ``a`` (N, C, S, S); ``b`` (N, 3, S, S), A with the pair's rectangle;
-            ``targets`` (N, K, 3, S, S), A with each of K = max(``alternatives``, 1)
-            positives of the pair's image (the pair's own first, repeated to fill),
-            for the best-of L1 loss; with ``regions``, ``regions`` (N, K, 1, S, S),
-            the targets' rectangles filled, in [0, 1].
-        """
-        s = self.size
-        k = max(alternatives, 1)
-        load = int(round(s * (1 + jitter)))
-        out = {"a": [], "targets": [], "regions": []}
-        for i in index:
-            a, m = self.A[i], self.mask[i]
-            # The pair's rectangle first, then the alternatives: one stack, moved together.
-            rects = np.concatenate([self.corners[i : i + 1], self.positives[i][:alternatives]])
-            if load > s:
-                a = cv2.resize(a, (load, load), interpolation=cv2.INTER_LINEAR)
-                m = cv2.resize(m, (load, load), interpolation=cv2.INTER_NEAREST)
-                ox, oy = (int(v) for v in rng.integers(0, load - s + 1, 2))
-                a, m = a[oy : oy + s, ox : ox + s], m[oy : oy + s, ox : ox + s]
-                f = load / s
-                rects = affine(rects, [[f, 0, -ox], [0, f, -oy]])
-            if flip and rng.random() < 0.5:
-                a, m = a[:, ::-1], m[:, ::-1]
-                rects = affine(rects, [[-1, 0, s], [0, 1, 0]])
-            if rotate:
-                q = int(rng.integers(0, 4))
-                a, m = view_image(a, q), view_image(m[..., None], q)[..., 0]
-                rects = affine(rects, view_matrix(q, s))
-            rects = (list(rects[:1]) + list(rects[1:]) * k)[:k]
-            out["targets"].append(np.stack([draw_rectangles(a, r[None], style) for r in rects]))
-            if regions:
-                out["regions"].append(np.stack([fill_rectangles((s, s), r[None])[..., None] for r in rects]))
-            if mask_channel:
-                a = np.concatenate([a, m[..., None]], axis=2)
-            out["a"].append(np.ascontiguousarray(a))
-        to_t = lambda x: torch.from_numpy(np.stack(x)).float().movedim(-1, -3) / 127.5 - 1  # noqa: E731
-        batch = {"a": to_t(out["a"]), "targets": to_t(out["targets"])}
-        batch["b"] = batch["targets"][:, 0]
-        if regions:
-            batch["regions"] = torch.from_numpy(np.stack(out["regions"])).float().movedim(-1, -3)
-        return batch
-
-    def first_per_image(self) -> np.ndarray:
-        """Indices (sorted) of each image's first pair: one pair per image, for validation."""
-        firsts = {}
-        for i, r in enumerate(self.rows):
-            firsts.setdefault(r["image_id"], i)
-        return np.array(sorted(firsts.values()), dtype=int)
-
-    def inputs(self, index, mask_channel: bool) -> torch.Tensor:
-        """Un-augmented A (with the mask channel when asked), (N, C, S, S) in [-1, 1]."""
-        a = self.A[index]
-        if mask_channel:
-            a = np.concatenate([a, self.mask[index][..., None]], axis=3)
-        return torch.from_numpy(np.ascontiguousarray(a)).permute(0, 3, 1, 2).float() / 127.5 - 1
 
 
 def _gan_loss(mode: str):
@@ -365,7 +260,8 @@ def train(
         index = rng.integers(0, len(data), cfg.batch_size)
         batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of, cfg.rotate,
                            regions=region_head)
-        a, b, targets = batch["a"].to(dev), batch["b"].to(dev), batch["targets"].to(dev)
+        a, targets = to_tensor(batch["a"], dev), to_tensor(batch["targets"], dev)
+        b = targets[:, 0]
         if dev.type == "cuda":
             a, b = a.contiguous(memory_format=torch.channels_last), b.contiguous(memory_format=torch.channels_last)
         G.train()
@@ -388,7 +284,7 @@ def train(
             pred = D(torch.cat([a, fake], 1))
             loss_gan = gan(pred, torch.ones_like(pred))
             if region_head:
-                per = _region_l1(layers.float(), batch["regions"].to(dev), targets.float(), a, cfg.edge_weight, style)
+                per = _region_l1(layers.float(), torch.from_numpy(batch["regions"]).to(dev).movedim(-1, -3), targets.float(), a, cfg.edge_weight, style)
             else:
                 w = 1.0 + cfg.edge_weight * _edge_weights(targets, a.unsqueeze(1)) if cfg.edge_weight else 1.0
                 per = ((fake.float().unsqueeze(1) - targets.float()).abs() * w).mean(dim=(2, 3, 4))
@@ -468,11 +364,6 @@ def generate_view(G: nn.Module, a: torch.Tensor, k: int) -> np.ndarray:
     return to_uint8(undo_view_tensor(generate_batch(G, view_tensor(a, k)), k))
 
 
-def to_uint8(t: torch.Tensor) -> np.ndarray:
-    """(N, 3, S, S) in [-1, 1] to (N, S, S, 3) uint8."""
-    return ((t.clamp(-1, 1) + 1) * 127.5).round().byte().permute(0, 2, 3, 1).cpu().numpy()
-
-
 def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=None) -> tuple[dict, np.ndarray | None]:
     """Validation L1 on one pair per val image, and ``score_fn``'s grasp metrics on the same images.
 
@@ -491,11 +382,10 @@ def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=Non
     index = val.first_per_image()[: cfg.val_images]
     style = RectangleStyle.from_dict(cfg.style)
     G.eval()
-    a = val.inputs(index, cfg.mask_channel).to(device)
+    a = to_tensor(val.inputs(index, cfg.mask_channel), device)
     fake = generate_batch(G, a)
-    to_t = lambda x: torch.from_numpy(x).permute(2, 0, 1).float().to(device) / 127.5 - 1  # noqa: E731
-    b = torch.stack([to_t(draw_rectangles(val.A[i], val.corners[i : i + 1], style)) for i in index])
-    nearest = [min(float((fake[j] - to_t(draw_rectangles(val.A[i], p[None], style))).abs().mean())
+    b = to_tensor(np.stack([draw_rectangles(val.A[i], val.corners[i : i + 1], style) for i in index]), device)
+    nearest = [min(float((fake[j] - to_tensor(draw_rectangles(val.A[i], p[None], style), device)).abs().mean())
                    for p in val.positives[i]) for j, i in enumerate(index)]
     metrics = {"val_l1": float((fake - b).abs().mean()), "val_l1_nearest": float(np.mean(nearest))}
     out = to_uint8(fake)

@@ -14,8 +14,12 @@ everywhere in pix2grasp, so a mirror of an ``S``-wide crop maps ``x`` to
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
+
+if TYPE_CHECKING:  # the tensor views use tensor methods only, so the numpy views need no torch
+    import torch
 
 __all__ = ["VIEWS", "VIEW_ORDER", "first_views", "view_image", "undo_view", "view_tensor", "undo_view_tensor", "view_matrix"]
 
@@ -85,15 +89,15 @@ def undo_view(image: np.ndarray, k: int) -> np.ndarray:
 def view_tensor(x: torch.Tensor, k: int) -> torch.Tensor:
     """View ``k`` of a batch (N, C, S, S), the same symmetry as :func:`view_image`."""
     k = _check(k)
-    x = torch.flip(x, dims=(-1,)) if k >= 4 else x
-    return torch.rot90(x, k % 4, dims=(-2, -1))
+    x = x.flip(-1) if k >= 4 else x
+    return x.rot90(k % 4, dims=(-2, -1))
 
 
 def undo_view_tensor(x: torch.Tensor, k: int) -> torch.Tensor:
     """The inverse of :func:`view_tensor`."""
     k = _check(k)
-    x = torch.rot90(x, -(k % 4), dims=(-2, -1))
-    return torch.flip(x, dims=(-1,)) if k >= 4 else x
+    x = x.rot90(-(k % 4), dims=(-2, -1))
+    return x.flip(-1) if k >= 4 else x
 
 
 def view_matrix(k: int, size: float) -> np.ndarray:
