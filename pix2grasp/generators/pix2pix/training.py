@@ -23,7 +23,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -143,13 +143,163 @@ def _region_l1(layers: torch.Tensor, regions: torch.Tensor, targets: torch.Tenso
     """
     region, mix = layers[:, None, :1], layers[:, None, 1:2]
     lines = _edge_weights(targets, a.unsqueeze(1))
-    colour = lambda rgb: torch.tensor(rgb, dtype=targets.dtype, device=targets.device).view(3, 1, 1) / 127.5 - 1  # noqa: E731
+    def colour(rgb):
+        return to_tensor(np.reshape(rgb, (1, 1, 3)).astype(np.float32), targets.device).to(targets.dtype)
+
     to_opening = (targets - colour(style.opening_color)).abs().sum(dim=-3, keepdim=True)
     to_plate = (targets - colour(style.plate_color)).abs().sum(dim=-3, keepdim=True)
     opening = (to_opening < to_plate).float()
     fill = ((region - regions).abs() * (1.0 + edge_weight * regions)).mean(dim=(2, 3, 4))
     edges = ((mix - opening).abs() * lines * (1.0 + edge_weight)).mean(dim=(2, 3, 4))
     return fill + edges
+
+
+@dataclass
+class _Models:
+    """The generator, the discriminator and what updates them: everything a checkpoint restores."""
+
+    G: nn.Module
+    D: nn.Module
+    opt_g: torch.optim.Optimizer
+    opt_d: torch.optim.Optimizer
+    sched_g: torch.optim.lr_scheduler.LambdaLR
+    sched_d: torch.optim.lr_scheduler.LambdaLR
+    scaler: torch.amp.GradScaler
+
+    @classmethod
+    def build(cls, cfg: TrainConfig, dev: torch.device) -> "_Models":
+        torch.manual_seed(cfg.seed)
+        G, D = build_models(cfg, dev)
+        if dev.type == "cuda":
+            G = G.to(memory_format=torch.channels_last)
+            D = D.to(memory_format=torch.channels_last)
+        opt_g = torch.optim.Adam(G.parameters(), lr=cfg.lr, betas=(cfg.beta1, 0.999))
+        opt_d = torch.optim.Adam(D.parameters(), lr=cfg.lr, betas=(cfg.beta1, 0.999))
+        scaler = torch.amp.GradScaler("cuda", enabled=cfg.amp and dev.type == "cuda")
+        return cls(G, D, opt_g, opt_d, torch.optim.lr_scheduler.LambdaLR(opt_g, _lr_lambda(cfg)),
+                   torch.optim.lr_scheduler.LambdaLR(opt_d, _lr_lambda(cfg)), scaler)
+
+    def plain(self) -> tuple[nn.Module, nn.Module]:
+        """G and D without their DistributedDataParallel wrappers."""
+        return getattr(self.G, "module", self.G), getattr(self.D, "module", self.D)
+
+    def state(self) -> dict:
+        g, d = self.plain()
+        return {"generator": g.state_dict(), "discriminator": d.state_dict(), "opt_g": self.opt_g.state_dict(),
+                "opt_d": self.opt_d.state_dict(), "sched_g": self.sched_g.state_dict(),
+                "sched_d": self.sched_d.state_dict(), "scaler": self.scaler.state_dict()}
+
+    def load(self, state: dict) -> None:
+        self.G.load_state_dict(state["generator"])
+        self.D.load_state_dict(state["discriminator"])
+        for name in ("opt_g", "opt_d", "sched_g", "sched_d"):
+            getattr(self, name).load_state_dict(state[name])
+        self.scaler.load_state_dict(state.get("scaler", {}))
+
+
+def _distributed(device: str) -> tuple[int, int, torch.device]:
+    """(rank, world size, device) of this process; joins the process group under torchrun."""
+    rank = int(os.environ.get("RANK", 0))
+    world = int(os.environ.get("WORLD_SIZE", 1))
+    dev = resolve_device(device)
+    if world > 1:
+        import torch.distributed as dist
+
+        if not dist.is_initialized():
+            dist.init_process_group("nccl" if dev.type == "cuda" else "gloo")
+        if dev.type == "cuda":
+            dev = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
+            torch.cuda.set_device(dev)
+    return rank, world, dev
+
+
+def _train_step(m: _Models, batch: dict, cfg: TrainConfig, dev: torch.device, style: RectangleStyle) -> dict:
+    """One D update and one G update on a batch of pixels (:meth:`PairData.batch`); the step's losses.
+
+    References
+    ----------
+    The paper's eq. 6 (D's loss, halved) and eq. 8 (G's: GAN term + lambda x L1). The L1 is taken
+    against the nearest of the targets (best-of; one target unless asked), so that the generator
+    commits to one grasp instead of averaging all of them into a smear; the region head's L1 is on
+    its region and edge colours (:func:`_region_l1`).
+    """
+    gan = _gan_loss(cfg.gan_mode)
+    use_amp = cfg.amp and dev.type == "cuda"
+    region_head = cfg.head == "region"
+    a, targets = to_tensor(batch["a"], dev), to_tensor(batch["targets"], dev)
+    b = targets[:, 0]
+    if dev.type == "cuda":
+        a, b = a.contiguous(memory_format=torch.channels_last), b.contiguous(memory_format=torch.channels_last)
+    m.G.train()
+    m.D.train()
+    with torch.autocast(dev.type, enabled=use_amp):
+        fake, layers = m.G(a, with_layers=True) if region_head else (m.G(a), None)
+    m.opt_d.zero_grad(set_to_none=True)
+    with torch.autocast(dev.type, enabled=use_amp):
+        pred_fake = m.D(torch.cat([a, fake.detach()], 1))
+        pred_real = m.D(torch.cat([a, b], 1))
+        loss_d = 0.5 * (gan(pred_fake, torch.zeros_like(pred_fake))
+                        + gan(pred_real, torch.full_like(pred_real, 1.0 - cfg.label_smoothing)))
+    m.scaler.scale(loss_d).backward()
+    m.scaler.step(m.opt_d)
+    m.opt_g.zero_grad(set_to_none=True)
+    with torch.autocast(dev.type, enabled=use_amp):
+        pred = m.D(torch.cat([a, fake], 1))
+        loss_gan = gan(pred, torch.ones_like(pred))
+        if region_head:
+            regions = torch.from_numpy(batch["regions"]).to(dev).movedim(-1, -3)
+            per = _region_l1(layers.float(), regions, targets.float(), a, cfg.edge_weight, style)
+        else:
+            w = 1.0 + cfg.edge_weight * _edge_weights(targets, a.unsqueeze(1)) if cfg.edge_weight else 1.0
+            per = ((fake.float().unsqueeze(1) - targets.float()).abs() * w).mean(dim=(2, 3, 4))
+        loss_l1 = per.min(dim=1).values.mean()
+        loss_g = loss_gan + cfg.lambda_l1 * loss_l1
+    m.scaler.scale(loss_g).backward()
+    m.scaler.step(m.opt_g)
+    m.scaler.update()
+    m.sched_g.step()
+    m.sched_d.step()
+    return {"loss_d": loss_d.item(), "loss_g_gan": loss_gan.item(), "loss_l1": loss_l1.item()}
+
+
+class _Checkpointer:
+    """A run folder's checkpoints: ``config.json``, ``latest.pt``, ``best.pt`` and one per save.
+
+    A checkpoint holds the models' and optimisers' states, the step, the RNG, the
+    config (with the drawing and crop parameters), the step's metrics and the
+    ``best`` pointer, so that a resumed run continues exactly.
+    """
+
+    def __init__(self, run: Path, cfg: TrainConfig):
+        self.run, self.cfg = run, cfg
+        self.best: dict | None = None
+
+    def resume(self, m: _Models, dev: torch.device) -> int:
+        """Load ``latest.pt`` into ``m``; the step it was saved at (0 when there is none)."""
+        if not (self.run / "latest.pt").is_file():
+            return 0
+        state = load_checkpoint(self.run / "latest.pt", map_location=dev)
+        m.load(state)
+        torch.set_rng_state(state["torch_rng"])
+        self.best = state.get("best")
+        return int(state["step"])
+
+    def start(self) -> None:
+        self.run.mkdir(parents=True, exist_ok=True)
+        with atomic_path(self.run / "config.json") as tmp:
+            tmp.write_text(json.dumps(asdict(self.cfg), indent=2))
+
+    def save(self, step: int, m: _Models, metrics: dict) -> None:
+        """Write this step's checkpoint and ``latest.pt``; ``best.pt`` when its accuracy (or -L1) is the best."""
+        key = metrics.get("accuracy", -metrics["val_l1"])
+        state = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": step, "config": asdict(self.cfg),
+                 **m.state(), "torch_rng": torch.get_rng_state(), "metrics": metrics, "best": self.best}
+        if self.best is None or key > self.best["key"]:
+            self.best = {"key": float(key), "step": step}
+            state["best"] = self.best
+            save_checkpoint(self.run / "best.pt", state)
+        save_checkpoint(self.run / "checkpoints" / f"step_{step:07d}.pt", state)
+        save_checkpoint(self.run / "latest.pt", state)
 
 
 def train(
@@ -192,17 +342,7 @@ def train(
     """
     from ...datasets.progress import progress as progress_bar
 
-    rank = int(os.environ.get("RANK", 0))
-    world = int(os.environ.get("WORLD_SIZE", 1))
-    dev = resolve_device(device)
-    if world > 1:
-        import torch.distributed as dist
-
-        if not dist.is_initialized():
-            dist.init_process_group("nccl" if dev.type == "cuda" else "gloo")
-        if dev.type == "cuda":
-            dev = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
-            torch.cuda.set_device(dev)
+    rank, world, dev = _distributed(device)
     run = Path(run)
     data = PairData(pairs, "train")
     if len(data) == 0:
@@ -211,129 +351,42 @@ def train(
     h_train, w_train = _sides(data.corners)
     cfg = config.with_pairs(data.meta, np.median(h_train), np.median(w_train))
     style = RectangleStyle.from_dict(cfg.style)
-
-    torch.manual_seed(cfg.seed)
-    G, D = build_models(cfg, dev)
-    if dev.type == "cuda":
-        G = G.to(memory_format=torch.channels_last)
-        D = D.to(memory_format=torch.channels_last)
-    opt_g = torch.optim.Adam(G.parameters(), lr=cfg.lr, betas=(cfg.beta1, 0.999))
-    opt_d = torch.optim.Adam(D.parameters(), lr=cfg.lr, betas=(cfg.beta1, 0.999))
-    sched_g = torch.optim.lr_scheduler.LambdaLR(opt_g, _lr_lambda(cfg))
-    sched_d = torch.optim.lr_scheduler.LambdaLR(opt_d, _lr_lambda(cfg))
-    use_amp = cfg.amp and dev.type == "cuda"
-    scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
-    step = 0
-    best = None
-    if resume and (run / "latest.pt").is_file():
-        state = load_checkpoint(run / "latest.pt", map_location=dev)
-        G.load_state_dict(state["generator"])
-        D.load_state_dict(state["discriminator"])
-        opt_g.load_state_dict(state["opt_g"])
-        opt_d.load_state_dict(state["opt_d"])
-        sched_g.load_state_dict(state["sched_g"])
-        sched_d.load_state_dict(state["sched_d"])
-        scaler.load_state_dict(state.get("scaler", {}))
-        torch.set_rng_state(state["torch_rng"])
-        step = int(state["step"])
-        best = state.get("best")
-    elif rank == 0:
-        run.mkdir(parents=True, exist_ok=True)
-        with atomic_path(run / "config.json") as tmp:
-            tmp.write_text(json.dumps(asdict(cfg), indent=2))
+    models = _Models.build(cfg, dev)
+    checkpoints = _Checkpointer(run, cfg)
+    step = checkpoints.resume(models, dev) if resume else 0
+    if step == 0 and rank == 0:
+        checkpoints.start()
     if world > 1:
         from torch.nn.parallel import DistributedDataParallel as DDP
 
         ids = [dev.index] if dev.type == "cuda" else None
-        G, D = DDP(G, device_ids=ids), DDP(D, device_ids=ids)
-    gan = _gan_loss(cfg.gan_mode)
-    region_head = cfg.head == "region"
-    real_label = 1.0 - cfg.label_smoothing
-    target = step + (stop_after if stop_after is not None else cfg.steps - step)
-    target = min(target, cfg.steps)
+        models.G, models.D = DDP(models.G, device_ids=ids), DDP(models.D, device_ids=ids)
+    target = min(step + (stop_after if stop_after is not None else cfg.steps - step), cfg.steps)
     bar = progress_bar(target - step, "train", "step", enabled=progress and rank == 0)
-    t0 = time.perf_counter()
-    start_step = step
-    losses = {}
+    t0, start_step, losses = time.perf_counter(), step, {}
     while step < target:
         rng = np.random.default_rng([cfg.seed, step, rank])
         index = rng.integers(0, len(data), cfg.batch_size)
         batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of, cfg.rotate,
-                           regions=region_head)
-        a, targets = to_tensor(batch["a"], dev), to_tensor(batch["targets"], dev)
-        b = targets[:, 0]
-        if dev.type == "cuda":
-            a, b = a.contiguous(memory_format=torch.channels_last), b.contiguous(memory_format=torch.channels_last)
-        G.train()
-        D.train()
-        with torch.autocast(dev.type, enabled=use_amp):
-            fake, layers = G(a, with_layers=True) if region_head else (G(a), None)
-        # Discriminator: real pairs vs generated pairs, loss halved (eq. 6).
-        opt_d.zero_grad(set_to_none=True)
-        with torch.autocast(dev.type, enabled=use_amp):
-            pred_fake = D(torch.cat([a, fake.detach()], 1))
-            pred_real = D(torch.cat([a, b], 1))
-            loss_d = 0.5 * (gan(pred_fake, torch.zeros_like(pred_fake))
-                            + gan(pred_real, torch.full_like(pred_real, real_label)))
-        scaler.scale(loss_d).backward()
-        scaler.step(opt_d)
-        # Generator: fool D and stay close in L1 to the nearest of the targets (best-of; one target
-        # unless asked), so that it commits to one grasp instead of averaging all of them into a smear.
-        opt_g.zero_grad(set_to_none=True)
-        with torch.autocast(dev.type, enabled=use_amp):
-            pred = D(torch.cat([a, fake], 1))
-            loss_gan = gan(pred, torch.ones_like(pred))
-            if region_head:
-                per = _region_l1(layers.float(), torch.from_numpy(batch["regions"]).to(dev).movedim(-1, -3), targets.float(), a, cfg.edge_weight, style)
-            else:
-                w = 1.0 + cfg.edge_weight * _edge_weights(targets, a.unsqueeze(1)) if cfg.edge_weight else 1.0
-                per = ((fake.float().unsqueeze(1) - targets.float()).abs() * w).mean(dim=(2, 3, 4))
-            loss_l1 = per.min(dim=1).values.mean()
-            loss_g = loss_gan + cfg.lambda_l1 * loss_l1
-        scaler.scale(loss_g).backward()
-        scaler.step(opt_g)
-        scaler.update()
-        sched_g.step()
-        sched_d.step()
+                           regions=cfg.head == "region")
+        losses = _train_step(models, batch, cfg, dev, style)
         step += 1
-        losses = {"loss_d": loss_d.item(), "loss_g_gan": loss_gan.item(), "loss_l1": loss_l1.item()}
         bar.set_postfix(d=losses["loss_d"], g=losses["loss_g_gan"], l1=losses["loss_l1"])
         bar.update()
         if step % cfg.save_every == 0 or step == cfg.steps:
             if rank == 0:
-                g_plain = G.module if hasattr(G, "module") else G
-                d_plain = D.module if hasattr(D, "module") else D
-                metrics, sheet = validate(g_plain, val, cfg, dev, score_fn)
+                metrics, sheet = validate(models.plain()[0], val, cfg, dev, score_fn)
                 if sheet is not None:
                     write_rgb(run / "samples" / f"step_{step:07d}.png", sheet)
                 metrics.update({"step": step, **losses, "seconds": time.perf_counter() - t0})
                 _append_metrics(run / "metrics.parquet", metrics)
-                key = metrics.get("accuracy", -metrics["val_l1"])
-                state = {
-                    "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": step,
-                    "config": asdict(cfg), "generator": g_plain.state_dict(), "discriminator": d_plain.state_dict(),
-                    "opt_g": opt_g.state_dict(), "opt_d": opt_d.state_dict(), "sched_g": sched_g.state_dict(),
-                    "sched_d": sched_d.state_dict(), "scaler": scaler.state_dict(), "torch_rng": torch.get_rng_state(),
-                    "metrics": metrics, "best": best,
-                }
-                if best is None or key > best["key"]:
-                    best = {"key": float(key), "step": step}
-                    state["best"] = best
-                    save_checkpoint(run / "best.pt", state)
-                save_checkpoint(run / "checkpoints" / f"step_{step:07d}.pt", state)
-                save_checkpoint(run / "latest.pt", state)
+                checkpoints.save(step, models, metrics)
             if world > 1:
                 torch.distributed.barrier()
     bar.close()
     seconds = time.perf_counter() - t0
-    return {
-        "step": step,
-        "seconds": seconds,
-        "seconds_per_step": seconds / max(step - start_step, 1),
-        **losses,
-        "best": best,
-        "run": str(run),
-    }
+    return {"step": step, "seconds": seconds, "seconds_per_step": seconds / max(step - start_step, 1), **losses,
+            "best": checkpoints.best, "run": str(run)}
 
 
 def _sides(corners: np.ndarray):
