@@ -375,45 +375,21 @@ def annotate(checkpoint, images, out, samples, views, route_mode, refine_mode, f
 @click.option("--seed", default=0, show_default=True, help="Seed of the simulated observations.")
 def calibrate(observations, intrinsics, out, simulate, count, noise, table_height, seed):
     """Fit the camera-to-robot transform R_T_C from OBSERVATIONS.csv (or --simulate)."""
-    import json as json_
-
-    import numpy as np
-
-    from .calibration.camera import D435_640x480, Intrinsics, calibrate as calibrate_, read_observations
-    from .calibration.camera import simulate_observations, write_observations
-    from .datasets.cameras import camera_setup
+    from .calibration.camera import calibrate_camera
 
     try:
-        K = D435_640x480
-        if intrinsics:
-            from pathlib import Path
-
-            K = Intrinsics.from_dict(json_.loads(Path(intrinsics).read_text()), intrinsics)
-        truth = None
-        if simulate:
-            truth = camera_setup("anukul")
-            K = truth.intrinsics
-            p_cam, p_rob = simulate_observations(truth, count, noise, seed)
-            csv_path = str(out).rsplit(".", 1)[0] + "_observations.csv"
-            write_observations(csv_path, p_cam, p_rob)
-            click.echo(f"simulated {count} observations ({noise * 1000:.1f} mm noise) -> {csv_path}")
-            table_height = truth.table_height if table_height is None else table_height
-        elif observations:
-            p_cam, p_rob = read_observations(observations)
-        else:
-            raise click.UsageError("give OBSERVATIONS.csv or --simulate")
-        cal, rep = calibrate_(p_cam, p_rob, K, -0.20 if table_height is None else table_height)
+        s = calibrate_camera(out, observations, intrinsics=intrinsics, simulate=simulate, count=count, noise=noise,
+                             table_height=table_height, seed=seed)
     except (InputError, ValueError) as err:
         _fail(err)
-    cal.to_json(out)
-    click.echo(f"R_T_C from {rep['n']} pairs: RMS residual {rep['rms'] * 1000:.2f} mm, "
-               f"max {rep['max_residual'] * 1000:.2f} mm, outliers {rep['outliers'] or 'none'}")
-    if truth is not None:
-        T, Tt = cal.T_robot_camera, truth.T_world_camera
-        dR = T[:3, :3] @ Tt[:3, :3].T
-        ang = np.degrees(np.arccos(np.clip((np.trace(dR) - 1) / 2, -1, 1)))
-        click.echo(f"against the true camera pose: {np.linalg.norm(T[:3, 3] - Tt[:3, 3]) * 1000:.2f} mm, {ang:.3f} deg")
-    click.echo(f"wrote calibration -> {out}")
+    if simulate:
+        click.echo(f"simulated {count} observations ({noise * 1000:.1f} mm noise) -> {s['observations']}")
+    click.echo(f"R_T_C from {s['n']} pairs: RMS residual {s['rms'] * 1000:.2f} mm, "
+               f"max {s['max_residual'] * 1000:.2f} mm, outliers {s['outliers'] or 'none'}")
+    if simulate:
+        click.echo(f"against the true camera pose: {s['truth_position_error'] * 1000:.2f} mm, "
+                   f"{s['truth_rotation_error_deg']:.3f} deg")
+    click.echo(f"wrote calibration -> {s['written']}")
 
 
 @main.command()
@@ -422,14 +398,16 @@ def calibrate(observations, intrinsics, out, simulate, count, noise, table_heigh
 @click.option("--calibration", "calibration_path", type=click.Path(), required=True, help="calib.json")
 @click.option("--depth", "depth_dir", type=click.Path(), default=None, help="Folder of <image_id>d.tiff depth.")
 @click.option("--replay", is_flag=True, help="Play every trajectory on the pybullet Baxter (collisions).")
-@click.option("--stroke", default=0.10, show_default=True, help="Gripper's widest opening, m.")
+@click.option("--stroke", default=0.10, show_default=True, help="Gripper's largest opening, m.")
 def check(labels, out, calibration_path, depth_dir, replay, stroke):
     """Check that the Baxter left arm can execute each label of LABELS; report into OUT."""
+    from .datasets.gripper import Gripper
     from .robot_check.report import check_labels
 
     problems = Problems(echo=lambda line: click.echo(line, err=True))
     try:
-        s = check_labels(labels, out, calibration_path, depth_dir, replay, stroke, problems=problems)
+        s = check_labels(labels, out, calibration_path, depth_dir, replay, gripper=Gripper(max_opening=stroke),
+                         problems=problems)
     except (InputError, ValueError) as err:
         _fail(err)
     click.echo(f"{s['labels']} labels on {s['images']} images: {s['feasible']} feasible ({s['feasible_share']:.1%})")

@@ -75,8 +75,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     """
     from .annotator.annotate import annotate, label_image
     from .annotator.scoring import grasp_scores
-    from .calibration.camera import calibrate, simulate_observations
-    from .datasets.cameras import camera_setup
+    from .calibration.camera import calibrate_camera
     from .datasets.convert import evaluate
     from .datasets.cornell import CornellDataset, write_cornell_sample
     from .datasets.geometry import params_to_corners
@@ -161,18 +160,8 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
 
     stage("evaluate", _evaluate)
 
-    def _calibrate():
-        setup = camera_setup("anukul")
-        p_cam, p_rob = simulate_observations(setup, 40, 0.001, cfg.seed)
-        cal, rep = calibrate(p_cam, p_rob, setup.intrinsics, setup.table_height)
-        cal.to_json(out / "calib.json")
-        T, Tt = cal.T_robot_camera, setup.T_world_camera
-        dR = T[:3, :3] @ Tt[:3, :3].T
-        rep.update({"position_error": float(np.linalg.norm(T[:3, 3] - Tt[:3, 3])),
-                    "rotation_error_deg": float(np.degrees(np.arccos(np.clip((np.trace(dR) - 1) / 2, -1, 1))))})
-        return rep
-
-    stage("calibrate", _calibrate)
+    stage("calibrate", lambda: calibrate_camera(out / "calib.json", simulate=True, count=40, noise=0.001,
+                                                seed=cfg.seed))
     def _check():
         try:
             return check_labels(out / "annotate" / "annotations.parquet", out / "check", out / "calib.json",
@@ -258,7 +247,7 @@ which then got the geometric baseline's label (<code>source = geometric</code>).
 {ev['pix2pix_accuracy']:.1%}; geometric baseline {ev['baseline_accuracy']:.1%}; on {ev['images']} held-out images.</p>
 <table><tr><th>category</th><th>images</th><th>pix2grasp</th><th>Pix2Pix alone</th><th>baseline</th></tr>{rows}</table>
 <h2>5. Calibration</h2><p>40 simulated observations, 1 mm noise: RMS {cal['rms'] * 1000:.2f} mm; camera pose error
-{cal['position_error'] * 1000:.2f} mm, {cal['rotation_error_deg']:.3f}&deg;. <a href="calib.json">calib.json</a></p>
+{cal['truth_position_error'] * 1000:.2f} mm, {cal['truth_rotation_error_deg']:.3f}&deg;. <a href="calib.json">calib.json</a></p>
 <h2>6. Feasibility on the Baxter</h2><p>{chk['feasible']}/{chk['labels']} labels feasible ({chk['feasible_share']:.1%}):
 {', '.join(f'{k} {v}' for k, v in chk['reasons'].items())}. <a href="check/report.html">Feasibility report</a></p>
 <h2>Time per stage</h2><table>{times}</table>

@@ -1,5 +1,7 @@
 import json
 
+import pyarrow.parquet as pq
+
 from click.testing import CliRunner
 
 from pix2grasp.demo import DemoConfig, run_demo
@@ -11,10 +13,18 @@ def test_the_whole_pipeline_end_to_end(tmp_path):
     st = s["stages"]
     assert st["scenes"]["images"] == 16
     assert st["train"]["step"] == 6
-    assert st["annotate"]["images"] >= 1
-    assert 0.0 <= st["evaluate"]["accuracy"] <= 1.0 and 0.0 <= st["evaluate"]["baseline_accuracy"] <= 1.0
-    assert st["calibrate"]["position_error"] < 0.005
-    assert st["check"]["labels"] >= 0
+    # Every held-out image was annotated and scored, and the scores are counts of those images.
+    held = sorted(p.name for p in (tmp_path / "demo" / "heldout").glob("pcd*r.png"))
+    ev = st["evaluate"]
+    assert st["annotate"]["images"] == ev["images"] == len(held) >= 1
+    assert ev["accuracy"] == ev["correct"] / ev["images"]
+    assert ev["accuracy"] >= ev["pix2pix_accuracy"]  # the fallback only adds labels to images Pix2Pix left bare
+    assert st["calibrate"]["truth_position_error"] < 0.005 and st["calibrate"]["n"] == 40
+    # The check saw exactly the labels annotate wrote, and gave each one reason.
+    table = pq.read_table(tmp_path / "demo" / "annotate" / "annotations.parquet").to_pylist()
+    chk = st["check"]
+    assert chk["labels"] == sum(r["status"] == "ok" for r in table) == st["annotate"]["labels"]
+    assert sum(chk["reasons"].values()) == chk["labels"] and chk["feasible"] == chk["reasons"].get("ok", 0)
     index = (tmp_path / "demo" / "index.html").read_text()
     for link in ("scenes/preview.png", "annotate/index.html", "check/report.html", "training.png", "run/samples/step_"):
         assert link in index

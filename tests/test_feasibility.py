@@ -7,13 +7,14 @@ from peer_layout import assert_cornell_tree
 
 from pix2grasp.calibration import Calibration, calibrate, depth_at, fit_rigid_transform, simulate_observations
 from pix2grasp.datasets.cameras import camera_setup
+from pix2grasp.datasets.poses import pose_distance
 from pix2grasp.datasets.problems import InputError
 from pix2grasp.robot_check.feasibility import check_feasibility, grasp_targets
 
 
 def _pose_error(T, Tt):
-    dR = T[:3, :3] @ Tt[:3, :3].T
-    return np.linalg.norm(T[:3, 3] - Tt[:3, 3]), np.degrees(np.arccos(np.clip((np.trace(dR) - 1) / 2, -1, 1)))
+    dp, dr = pose_distance(T, Tt)
+    return float(dp[0]), float(np.degrees(dr[0]))
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -89,3 +90,26 @@ def test_check_labels_writes_the_report(tmp_path):
     assert "trajectory.png" in html and "reasons.png" in html
     # The feasible labels are a Cornell tree the field's loaders read, with depth.
     assert 1 <= assert_cornell_tree(tmp_path / "check" / "feasible") <= 3
+
+
+def test_the_check_takes_the_arm_and_the_gripper_as_data():
+    from dataclasses import replace
+
+    from pix2grasp.datasets.gripper import Gripper
+    from pix2grasp.robot_check.feasibility import BAXTER_LEFT_GRIPPER
+
+    setup = camera_setup("anukul")
+    cal = Calibration(setup.intrinsics, setup.T_world_camera, setup.table_height)
+    params = np.array([[320, 240, 0.3, 15, 40]])
+    # A gripper that opens 1 mm takes nothing; the default Baxter gripper takes this label.
+    assert grasp_targets(params, cal, gripper=Gripper(max_opening=0.001)).reason.tolist() == ["too_wide"]
+    t = grasp_targets(params, cal)
+    assert check_feasibility(t).feasible.tolist() == [True]
+    # The same arm with its elbow locked near zero cannot reach the table: the check used the arm it was given.
+    locked = BAXTER_LEFT_GRIPPER.limits.copy()
+    locked[3] = [0.0, 0.01]
+    stiff = replace(BAXTER_LEFT_GRIPPER, limits=locked, neutral=np.clip(BAXTER_LEFT_GRIPPER.neutral, *locked.T))
+    r = check_feasibility(t, arm=stiff)
+    assert r.feasible.tolist() == [False] and r.q_grasp.shape == (1, stiff.n)
+    assert BAXTER_LEFT_GRIPPER.short_names == ["S0", "S1", "E0", "E1", "W0", "W1", "W2"]
+    np.testing.assert_array_equal(BAXTER_LEFT_GRIPPER.velocity_limits, [1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])

@@ -8,6 +8,7 @@ from .camera import (
     Calibration,
     Intrinsics,
     calibrate,
+    calibrate_camera,
     depth_at,
     fit_rigid_transform,
     pixel_ray_on_plane,

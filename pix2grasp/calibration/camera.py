@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..datasets.cameras import D435_640x480, WORKSPACE, CameraSetup, Intrinsics
+from ..datasets.cameras import D435_640x480, WORKSPACE, CameraSetup, Intrinsics, camera_setup
 from ..datasets.files import write_text_atomic
+from ..datasets.poses import pose_distance
 from ..datasets.problems import InputError
 
 __all__ = [
@@ -264,7 +265,8 @@ def read_observations(path):
     return a[:, :3], a[:, 3:]
 
 
-def calibrate(p_camera, p_robot, intrinsics: Intrinsics = D435_640x480, table_height: float = -0.20) -> tuple:
+def calibrate(p_camera, p_robot, intrinsics: Intrinsics = D435_640x480,
+              table_height: float = WORKSPACE["table_height"]) -> tuple:
     """Fit ``R_T_C`` and bundle it with the intrinsics.
 
     Returns
@@ -276,3 +278,55 @@ def calibrate(p_camera, p_robot, intrinsics: Intrinsics = D435_640x480, table_he
     T, rms, res, outliers = fit_rigid_transform(p_camera, p_robot)
     cal = Calibration(intrinsics, T, table_height, rms, len(res))
     return cal, {"rms": rms, "max_residual": float(res.max()), "outliers": outliers.tolist(), "n": len(res)}
+
+
+def calibrate_camera(out, observations=None, *, intrinsics=None, simulate: bool = False, count: int = 40,
+                     noise: float = 0.001, table_height: float | None = None, seed: int = 0) -> dict:
+    """``pix2grasp calibrate``: fit ``R_T_C`` from point pairs (or simulated ones) and write ``calib.json``.
+
+    Parameters
+    ----------
+    out : str or Path
+        The ``calib.json`` to write.
+    observations : str or Path, optional
+        CSV ``cam_x,cam_y,cam_z,robot_x,robot_y,robot_z`` (m); required unless ``simulate``.
+    intrinsics : str or Path, optional
+        Intrinsics JSON (``fx, fy, cx, cy, width, height``); default a D435 at 640 x 480.
+    simulate : bool
+        Observe the ``anukul`` set-up ``count`` times with ``noise`` (m RMS) instead, and
+        write them to ``<out stem>_observations.csv``.
+    table_height : float, optional
+        Table top z in the robot frame, m; default the set-up's (simulated) or the workspace's.
+    seed : int
+
+    Returns
+    -------
+    summary : dict
+        ``rms``, ``max_residual`` (m), ``outliers``, ``n``, ``written``; with ``simulate``,
+        ``observations`` (the CSV) and ``truth_position_error`` (m) / ``truth_rotation_error_deg``
+        against the true camera pose.
+
+    Raises
+    ------
+    ValueError
+        Neither observations nor ``simulate``.
+    """
+    K = Intrinsics.from_dict(json.loads(Path(intrinsics).read_text()), intrinsics) if intrinsics else D435_640x480
+    truth = None
+    extra = {}
+    if simulate:
+        truth = camera_setup("anukul")
+        K = truth.intrinsics
+        p_cam, p_rob = simulate_observations(truth, count, noise, seed)
+        extra["observations"] = str(write_observations(str(out).rsplit(".", 1)[0] + "_observations.csv", p_cam, p_rob))
+        table_height = truth.table_height if table_height is None else table_height
+    elif observations:
+        p_cam, p_rob = read_observations(observations)
+    else:
+        raise ValueError("give OBSERVATIONS.csv or --simulate")
+    cal, report = calibrate(p_cam, p_rob, K, WORKSPACE["table_height"] if table_height is None else table_height)
+    cal.to_json(out)
+    if truth is not None:
+        dp, dr = pose_distance(cal.T_robot_camera, truth.T_world_camera)
+        extra.update(truth_position_error=float(dp[0]), truth_rotation_error_deg=float(np.degrees(dr[0])))
+    return {**report, **extra, "written": str(out)}

@@ -31,11 +31,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..calibration.camera import Calibration, depth_at, pixel_ray_on_plane
+from ..datasets.gripper import BAXTER_GRIPPER, Gripper
 from .ik import inverse_kinematics
-from .kinematics import BAXTER_LEFT, GRIPPER_TOOL_LENGTH, NEUTRAL, T_BASE_DH0
+from .kinematics import BAXTER_LEFT, GRIPPER_TOOL_LENGTH, T_BASE_DH0, DHArm
 from .rrc import resolved_rate
 
-__all__ = ["GraspTargets", "grasp_targets", "FeasibilityResult", "check_feasibility", "REASONS"]
+__all__ = ["GraspTargets", "grasp_targets", "FeasibilityResult", "check_feasibility", "REASONS", "BAXTER_LEFT_GRIPPER"]
 
 REASONS = ("ok", "out_of_view", "no_depth", "too_wide", "unreachable", "joint_limit", "singular", "collision")
 
@@ -60,8 +61,8 @@ class GraspTargets:
     reason: np.ndarray
 
 
-def grasp_targets(params, calibration: Calibration, depth: np.ndarray | None = None, max_opening: float = 0.10,
-                  grasp_depth: float = 0.02, table_clearance: float = 0.01, pregrasp_height: float = 0.10,
+def grasp_targets(params, calibration: Calibration, depth: np.ndarray | None = None,
+                  gripper: Gripper = BAXTER_GRIPPER, grasp_depth: float = 0.02, table_clearance: float = 0.01, pregrasp_height: float = 0.10,
                   image_size=None) -> GraspTargets:
     """Robot-frame grasp and pre-grasp poses of image labels.
 
@@ -72,8 +73,8 @@ def grasp_targets(params, calibration: Calibration, depth: np.ndarray | None = N
     calibration : Calibration
     depth : ndarray, shape (H, W), optional
         Depth along the optical axis, m. Without it the table plane is used.
-    max_opening : float
-        The gripper's widest opening, m.
+    gripper : Gripper
+        A label wider than its ``max_opening`` is ``too_wide``.
     grasp_depth, table_clearance, pregrasp_height : float
         m.
     image_size : (width, height), optional
@@ -112,7 +113,7 @@ def grasp_targets(params, calibration: Calibration, depth: np.ndarray | None = N
     opening = np.linalg.norm(b - a, axis=1)
     bad = ~np.isfinite(c).all(axis=1) | ~np.isfinite(opening)
     reason[(reason == "ok") & bad] = "out_of_view"
-    reason[(reason == "ok") & (opening > max_opening)] = "too_wide"
+    reason[(reason == "ok") & (opening > gripper.max_opening)] = "too_wide"
     y = np.nan_to_num(b - a)
     y[:, 2] = 0.0
     norm = np.linalg.norm(y, axis=1, keepdims=True)
@@ -165,8 +166,13 @@ def _flip_closing(T):
     return F
 
 
+#: The Baxter left arm with the electric gripper: the paper's DH model, tool point at the URDF's ``left_gripper``.
+BAXTER_LEFT_GRIPPER = BAXTER_LEFT.with_tool(GRIPPER_TOOL_LENGTH)
+
+
 def check_feasibility(targets: GraspTargets, dt: float = 0.01, speed: float = 0.5, angular_speed: float = 2.0,
-                      replay: bool = False, table_height: float | None = None, seed: int = 0) -> FeasibilityResult:
+                      replay: bool = False, table_height: float | None = None, seed: int = 0,
+                      arm: DHArm = BAXTER_LEFT_GRIPPER) -> FeasibilityResult:
     """IK to pre-grasp and grasp, resolved-rate control through both, optional pybullet replay.
 
     Parameters
@@ -180,18 +186,22 @@ def check_feasibility(targets: GraspTargets, dt: float = 0.01, speed: float = 0.
         Play each trajectory on the pybullet Baxter (slower): collisions, FK agreement.
     table_height : float, optional
         Table top in the base frame for the replay's collision box.
+    seed : int
+        Seed of the IK restarts.
+    arm : DHArm
+        The arm, as data: DH table, limits, velocity limits, rest pose and tool. The
+        pybullet replay is of the Baxter URDF, so ``replay`` needs a Baxter arm.
 
     Returns
     -------
     FeasibilityResult
     """
     n = len(targets.reason)
-    arm = BAXTER_LEFT.with_tool(GRIPPER_TOOL_LENGTH)
     to_dh0 = np.linalg.inv(T_BASE_DH0)
     reason = targets.reason.astype(object).copy()
     live = np.flatnonzero(reason == "ok")
-    qg = np.full((n, 7), np.nan)
-    qp = np.full((n, 7), np.nan)
+    qg = np.full((n, arm.n), np.nan)
+    qp = np.full((n, arm.n), np.nan)
     pos_err = np.full(n, np.nan)
     rot_err = np.full(n, np.nan)
     iters = np.zeros(n, dtype=int)
@@ -200,7 +210,7 @@ def check_feasibility(targets: GraspTargets, dt: float = 0.01, speed: float = 0.
     lo, hi = arm.limits[:, 0], arm.limits[:, 1]
 
     def solve(idx):
-        r1 = inverse_kinematics(Tp[idx], NEUTRAL, arm=arm, seed=seed)
+        r1 = inverse_kinematics(Tp[idx], arm.neutral, arm=arm, seed=seed)
         r2 = inverse_kinematics(Tg[idx], r1.q, arm=arm, seed=seed + 1)
         margin = np.minimum(np.minimum(r1.q - lo, hi - r1.q).min(axis=1), np.minimum(r2.q - lo, hi - r2.q).min(axis=1))
         return r1, r2, r1.success & r2.success, margin
@@ -237,7 +247,7 @@ def check_feasibility(targets: GraspTargets, dt: float = 0.01, speed: float = 0.
     duration = np.full(n, np.nan)
     traj = None
     if len(reached):
-        traj = resolved_rate(NEUTRAL, Tg[reached], via=Tp[reached], dt=dt, speed=speed, angular_speed=angular_speed,
+        traj = resolved_rate(arm.neutral, Tg[reached], via=Tp[reached], dt=dt, speed=speed, angular_speed=angular_speed,
                              arm=arm)
         min_w[reached] = traj.min_manipulability
         track[reached] = traj.tracking_error

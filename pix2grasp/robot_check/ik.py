@@ -31,9 +31,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from scipy.spatial import cKDTree
 
+from ..datasets.poses import pose_error, rotation_log
 from .kinematics import BAXTER_LEFT, NEUTRAL, DHArm, forward_kinematics, jacobian, joint_frames
 
 __all__ = ["IKResult", "inverse_kinematics", "pose_error", "dls_solve", "manipulability", "sigma_min", "check_poses",
@@ -62,41 +62,6 @@ def check_poses(T) -> np.ndarray:
     if len(bad):
         raise ValueError(f"target {bad[0]} (and {len(bad) - 1} more) has a non-orthonormal rotation")
     return T
-
-
-def rotation_log(R) -> np.ndarray:
-    """Axis-angle vectors (N, 3) of rotations (N, 3, 3), robust near 0 and pi."""
-    v = 0.5 * np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)
-    s = np.linalg.norm(v, axis=1)
-    c = np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
-    angle = np.arctan2(s, c)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        factor = np.where(s > 1e-9, angle / s, 1.0)
-    out = v * factor[:, None]
-    near_pi = (c < -0.99) & (s < 1e-3)
-    if near_pi.any():
-        # sin(angle) ~ 0: the axis comes from the symmetric part, R + I = 2 a a^T near pi.
-        B = (R[near_pi] + np.eye(3)) / 2
-        col = np.argmax(np.diagonal(B, axis1=1, axis2=2), axis=1)
-        axis = B[np.arange(len(B)), :, col]
-        axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-        sign = np.where(np.sum(axis * v[near_pi], axis=1) < 0, -1.0, 1.0)  # keep v's direction when it has one
-        out[near_pi] = axis * (angle[near_pi] * sign)[:, None]
-    return out
-
-
-def pose_error(T_target, T) -> np.ndarray:
-    """The N-R residual ``G``: position error (m) and orientation log (rad), shape (N, 6).
-
-    Both are expressed in DH frame 0: ``[p* - p, log(R* R^T)]``.
-
-    References
-    ----------
-    The paper's eq. 20.
-    """
-    dp = T_target[:, :3, 3] - T[:, :3, 3]
-    dr = rotation_log(T_target[:, :3, :3] @ T[:, :3, :3].transpose(0, 2, 1))
-    return np.concatenate([dp, dr], axis=1)
 
 
 def manipulability(J) -> np.ndarray:

@@ -28,6 +28,8 @@ __all__ = [
     "PAPER_LIMITS_DEG",
     "URDF_LIMITS_RAD",
     "NEUTRAL",
+    "BAXTER_VELOCITY_LIMITS",
+    "JOINT_NAMES",
     "GRIPPER_TOOL_LENGTH",
     "MOUNT_TO_DH0",
     "T_BASE_DH0",
@@ -48,6 +50,8 @@ URDF_LIMITS_RAD = np.array([[-1.70167993878, 1.70167993878], [-2.147, 1.047], [-
                             [-0.05, 2.618], [-3.059, 3.059], [-1.57079632679, 2.094], [-3.059, 3.059]])
 #: Baxter's neutral pose, the default initial guess.
 NEUTRAL = np.array([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0])
+#: Joint velocity limits of the Baxter URDF, rad/s (S0 S1 E0 E1: 1.5; W0 W1 W2: 4.0).
+BAXTER_VELOCITY_LIMITS = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])
 #: ``left_gripper`` of the URDF (electric gripper tip) from DH frame 7, metres.
 GRIPPER_TOOL_LENGTH = 0.387225
 #: DH frame 0 in the URDF's ``left_arm_mount`` frame (a pure translation), metres.
@@ -82,6 +86,13 @@ class DHArm:
         Joint (lower, upper), rad.
     tool : float
         Tool point along the last z axis, m.
+    names : tuple of str, length n
+        Joint names (the URDF's).
+    velocity_limits : ndarray, shape (n,)
+        Joint speed limits, rad/s (infinite when not given).
+    neutral : ndarray, shape (n,)
+        The rest pose, rad: the initial guess of IK and the start of resolved-rate control
+        (zeros when not given).
 
     References
     ----------
@@ -95,10 +106,23 @@ class DHArm:
     limits: np.ndarray
     tool: float
     names: tuple = field(default=JOINT_NAMES)
+    velocity_limits: np.ndarray | None = None
+    neutral: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.velocity_limits is None:
+            object.__setattr__(self, "velocity_limits", np.full(self.n, np.inf))
+        if self.neutral is None:
+            object.__setattr__(self, "neutral", np.zeros(self.n))
 
     @property
     def n(self) -> int:
         return len(self.alpha)
+
+    @property
+    def short_names(self) -> list[str]:
+        """Joint names less the arm's prefix, upper case (``left_s0 -> S0``), for plots and tables."""
+        return [name.rsplit("_", 1)[-1].upper() for name in self.names]
 
     def with_tool(self, tool: float) -> "DHArm":
         """The same arm with another tool length (m)."""
@@ -124,6 +148,8 @@ def _baxter_left(lengths=PAPER_LENGTHS) -> DHArm:
         offset=np.array([0, h, 0, 0, 0, 0, 0]),
         limits=limits,
         tool=L["L6"],
+        velocity_limits=BAXTER_VELOCITY_LIMITS,
+        neutral=NEUTRAL,
     )
 
 

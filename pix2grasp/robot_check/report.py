@@ -26,11 +26,13 @@ from ..calibration.camera import Calibration
 from ..datasets.convert import read_rectangle_table
 from ..datasets.depth import find_depth
 from ..datasets.files import write_text_atomic
+from ..datasets.gripper import BAXTER_GRIPPER, Gripper
 from ..datasets.images import read_depth, read_rgb, write_rgb
 from ..datasets.problems import InputError, Problems
 from ..datasets.tables import table_corners, table_to_samples, write_table
 from ..datasets.trees import write_cornell_tree
-from .feasibility import REASONS, GraspTargets, check_feasibility, grasp_targets
+from .feasibility import BAXTER_LEFT_GRIPPER, REASONS, GraspTargets, check_feasibility, grasp_targets
+from .kinematics import DHArm
 
 __all__ = ["check_labels"]
 
@@ -40,9 +42,9 @@ def _depth_for(image_rel: str, depth_rel: str | None, root: Path, depth_dir: Pat
     return read_depth(path) if path is not None else None
 
 
-def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False, max_opening: float = 0.10,
-                 use_table: bool = True, overlays: int = 12, problems: Problems | None = None,
-                 progress: bool = True) -> dict:
+def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False, gripper: Gripper = BAXTER_GRIPPER,
+                 arm: DHArm = BAXTER_LEFT_GRIPPER, use_table: bool = True, overlays: int = 12,
+                 problems: Problems | None = None, progress: bool = True) -> dict:
     """Check every label of a dataset on the simulated Baxter and write the report.
 
     Parameters
@@ -56,8 +58,10 @@ def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False,
         Folder of ``<image_id>d.tiff``; default: beside each image.
     replay : bool
         Also play every trajectory on the pybullet Baxter.
-    max_opening : float
-        Gripper's widest opening, m.
+    gripper : Gripper
+        Labels wider than its ``max_opening`` are ``too_wide``.
+    arm : DHArm
+        The arm that must reach them (see :func:`~.feasibility.check_feasibility`).
     use_table : bool
         Without depth for an image, use the table plane instead of ``no_depth``.
     overlays : int
@@ -97,7 +101,7 @@ def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False,
         depth = _depth_for(images[rows[0]], depths[rows[0]], root, depth_dir)
         if depth is None and not use_table:
             problems.add(image_id, "no depth image", kind="images without depth")
-        t = grasp_targets(params[rows], cal, depth, max_opening=max_opening)
+        t = grasp_targets(params[rows], cal, depth, gripper=gripper)
         if depth is None and not use_table:
             t.reason[t.reason == "ok"] = "no_depth"
         for j, r in enumerate(rows):
@@ -105,7 +109,7 @@ def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False,
     targets = GraspTargets(np.stack([p[0] for p in parts]), np.stack([p[1] for p in parts]),
                            np.array([p[2] for p in parts]), np.array([p[3] for p in parts]))
     t1 = time.perf_counter()
-    result = check_feasibility(targets, replay=replay, table_height=cal.table_height)
+    result = check_feasibility(targets, replay=replay, table_height=cal.table_height, arm=arm)
     t2 = time.perf_counter()
     cols = {
         "feasible": result.feasible, "reason": result.reason, "position_error": result.position_error,
@@ -131,7 +135,7 @@ def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False,
         "replay": replay, "table": str(out / "feasibility.parquet"), "feasible_export": str(exported),
         "skipped": problems.summary(),
     }
-    summary["report"] = str(_write_report(out, summary, result, table, root, overlays))
+    summary["report"] = str(_write_report(out, summary, result, table, root, overlays, arm))
     return summary
 
 
@@ -143,7 +147,7 @@ def _export_feasible(dst: Path, root: Path, table: pa.Table, feasible: np.ndarra
     return dst
 
 
-def _write_report(out: Path, summary: dict, result, table: pa.Table, root: Path, n_overlays: int) -> Path:
+def _write_report(out: Path, summary: dict, result, table: pa.Table, root: Path, n_overlays: int, arm: DHArm) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -168,22 +172,22 @@ def _write_report(out: Path, summary: dict, result, table: pa.Table, root: Path,
         tr = result.trajectory
         end = int(np.searchsorted(tr.t, tr.duration[k] + 0.2)) + 1
         fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-        names = ["S0", "S1", "E0", "E1", "W0", "W1", "W2"]
-        for j in range(7):
+        names = arm.short_names
+        for j in range(arm.n):
             axes[0].plot(tr.t[:end], tr.q[k, :end, j], label=names[j])
             axes[1].plot(tr.t[:end], tr.qdot[k, :end, j])
         axes[0].set_ylabel("joint angle (rad)")
         axes[1].set_ylabel("joint rate (rad/s)")
         axes[1].set_xlabel("time (s)")
-        axes[0].legend(ncol=7, fontsize=7, loc="upper center")
+        axes[0].legend(ncol=arm.n, fontsize=7, loc="upper center")
         axes[0].set_title("Resolved-rate control: neutral -> pre-grasp -> grasp")
         fig.tight_layout()
         fig.savefig(figs / "trajectory.png", dpi=110)
         plt.close(fig)
         table_rows = tr.table(k)[: end : max(1, end // 8)]
-        cells = "".join("<tr>" + "".join(f"<td>{v:.4f}</td>" for v in r[:8]) + "</tr>" for r in table_rows)
+        cells = "".join("<tr>" + "".join(f"<td>{v:.4f}</td>" for v in r[: arm.n + 1]) + "</tr>" for r in table_rows)
         traj_html = ('<img src="figures/trajectory.png"><h3>Joint angles (the paper\'s Table 5)</h3>'
-                     "<table><tr><th>t (s)</th>" + "".join(f"<th>&theta;{j + 1}</th>" for j in range(7)) + "</tr>"
+                     "<table><tr><th>t (s)</th>" + "".join(f"<th>&theta;{j + 1}</th>" for j in range(arm.n)) + "</tr>"
                      + cells + "</table>")
     # Overlays: feasible labels green, infeasible red.
     corners = table_corners(table)

@@ -24,12 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .ik import check_poses, limit_gradient, dls_solve, pose_error, rotation_log
-from .kinematics import BAXTER_LEFT, DHArm, jacobian, joint_frames
+from .kinematics import BAXTER_LEFT, BAXTER_VELOCITY_LIMITS, DHArm, jacobian, joint_frames
 
 __all__ = ["Trajectory", "resolved_rate", "BAXTER_VELOCITY_LIMITS"]
 
-#: Joint velocity limits of the Baxter URDF, rad/s (S0 S1 E0 E1: 1.5; W0 W1 W2: 4.0).
-BAXTER_VELOCITY_LIMITS = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])
 
 
 @dataclass
@@ -100,7 +98,7 @@ def resolved_rate(
     speed: float = 0.25,
     angular_speed: float = 1.0,
     gain: float = 10.0,
-    velocity_limits=BAXTER_VELOCITY_LIMITS,
+    velocity_limits=None,
     manipulability_threshold: float = 2e-3,
     settle: float = 0.2,
     null_gain: float = 1.0,
@@ -123,8 +121,8 @@ def resolved_rate(
         the slower of the two, and its peak speed is 1.875 times nominal.
     gain : float
         Closed-loop correction gain, 1/s.
-    velocity_limits : array_like, shape (7,)
-        rad/s.
+    velocity_limits : array_like, shape (n,), optional
+        rad/s; default the arm's (:attr:`DHArm.velocity_limits`).
     manipulability_threshold : float
         Below this ``sqrt(det(J J^T))`` a trajectory is flagged singular.
     settle : float
@@ -182,7 +180,7 @@ def resolved_rate(
     steps = int(np.ceil((duration.max() + settle) / dt))
     t = np.arange(steps + 1) * dt
     lo, hi = arm.limits[:, 0], arm.limits[:, 1]
-    vmax = np.asarray(velocity_limits, dtype=np.float64)
+    vmax = np.asarray(arm.velocity_limits if velocity_limits is None else velocity_limits, dtype=np.float64)
 
     q_rec = np.empty((n, steps + 1, arm.n))
     qd_rec = np.zeros((n, steps + 1, arm.n))

@@ -21,9 +21,9 @@ from ...datasets.tables import write_table
 from ...datasets.drawing import RectangleStyle
 from .pairs import crop_for
 from .config import TrainConfig
-from .tensors import to_tensor, to_uint8
-from .training import build_models, load_checkpoint, resolve_device
-from .views import first_views, undo_view_tensor, view_tensor
+from .tensors import to_tensor
+from .training import build_models, generate_view, load_checkpoint, resolve_device
+from .views import first_views
 
 __all__ = ["Pix2PixModel", "generate_folder"]
 
@@ -121,7 +121,7 @@ class Pix2PixModel:
                 if isinstance(m, torch.nn.Dropout):
                     m.train()
         try:
-            return to_uint8(undo_view_tensor(self.G(view_tensor(x, view)), view))
+            return generate_view(self.G, x, view)
         finally:
             self.G.eval()
 
