@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import json
 import sys
 
@@ -11,8 +13,22 @@ from .datasets.problems import InputError, Problems
 from .generators.pix2pix.config import HEADS, PAPER, RECIPE_FIELDS, TrainConfig
 
 
-def _fail(err: Exception) -> None:
-    raise click.ClickException(str(err))
+def _library_call(command):
+    """Run a command's library call: skipped items print to stderr as they come (through the
+    ``problems`` it is handed, when it takes one), and bad input ends the command with a one-line
+    error naming the file and exit code 1, instead of a traceback."""
+    takes_problems = "problems" in inspect.signature(command).parameters
+
+    @functools.wraps(command)
+    def run(*args, **kwargs):
+        if takes_problems:
+            kwargs["problems"] = Problems(echo=lambda line: click.echo(line, err=True))
+        try:
+            return command(*args, **kwargs)
+        except (InputError, ValueError) as err:
+            raise click.ClickException(str(err)) from None
+
+    return run
 
 
 def _shard(value: str) -> tuple[int, int]:
@@ -39,7 +55,8 @@ def main():
               help="Folder of depth images, for images without depth beside them.")
 @click.option("--image-root", default=None,
               help="With --to label-studio: URL the images are served under (default: Label Studio's local files).")
-def convert(src, dst, to, depth_dir, image_root):
+@_library_call
+def convert(src, dst, to, depth_dir, image_root, problems):
     """Convert SRC (Cornell folder, Jacquard folder, .parquet, a folder of parts, or a Label Studio
     export .json) to DST.
 
@@ -48,11 +65,7 @@ def convert(src, dst, to, depth_dir, image_root):
     """
     from .datasets.convert import convert as convert_
 
-    problems = Problems(echo=lambda line: click.echo(line, err=True))
-    try:
-        s = convert_(src, dst, to=to, depth_dir=depth_dir, image_root=image_root, problems=problems)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    s = convert_(src, dst, to=to, depth_dir=depth_dir, image_root=image_root, problems=problems)
     if s["from"] == "label-studio":
         click.echo(f"read {s['tasks']} tasks, {s['reviewed']} reviewed: "
                    + ", ".join(f"{k} {v}" for k, v in s["reviews"].items())
@@ -74,14 +87,12 @@ def convert(src, dst, to, depth_dir, image_root):
 @main.command()
 @click.argument("parts", type=click.Path())
 @click.argument("dst", type=click.Path())
+@_library_call
 def merge(parts, dst):
     """Join the table PARTS (a folder of part-*.parquet, one per shard) into the file DST."""
     from .datasets.tables import REQUIRED, merge_tables
 
-    try:
-        s = merge_tables(parts, dst, require=REQUIRED)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    s = merge_tables(parts, dst, require=REQUIRED)
     click.echo(f"merged {s['parts']} parts: {s['rows']} rows, {s['images']} images -> {s['written']}")
 
 
@@ -93,16 +104,14 @@ def merge(parts, dst):
 @click.option("--angle", "angle_threshold", default=30.0, show_default=True, help="Angle difference limit, degrees.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of a table.")
 @click.option("--out", type=click.Path(), default=None, help="Write per-image results to this .parquet.")
-def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out):
+@_library_call
+def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out, problems):
     """Score predictions PRED against ground truth GT with the rectangle metric."""
     from .datasets.convert import evaluate as evaluate_
     from .datasets.tables import write_table
 
-    problems = Problems(echo=lambda line: click.echo(line, err=True))
-    try:
-        result, breakdown = evaluate_(pred, gt, top_k, iou_threshold, angle_threshold, problems)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    result, breakdown = evaluate_(pred, gt, top_k=top_k, iou_threshold=iou_threshold,
+                                  angle_threshold=angle_threshold, problems=problems)
     review = breakdown.pop("review", None)
     summary = {**result.summary(), "top_k": top_k, "iou_threshold": iou_threshold,
                "angle_threshold": angle_threshold, "breakdown": breakdown, "skipped": problems.summary()}
@@ -149,16 +158,14 @@ def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out):
 @click.option("--jaw", default=0.02, show_default=True, help="Gripper plate (finger) width, m.")
 @click.option("--shard", default="0/1", show_default=True,
               help="I/N: render this machine's share of the COUNT images (same images whatever N).")
+@_library_call
 def scenes(out, count, seed, camera, categories, workers, preview, check, stroke, jaw, shard):
     """Render COUNT synthetic Cornell-style scenes with ground-truth grasps into OUT."""
     from .datasets.gripper import Gripper
     from .generators.scenes.render import generate_scenes
 
-    try:
-        s = generate_scenes(out, count, seed, camera, categories, workers, preview,
-                            gripper=Gripper(max_opening=stroke, jaw_size=jaw), shard=_shard(shard))
-    except ValueError as err:
-        _fail(err)
+    s = generate_scenes(out, count, seed=seed, camera=camera, categories=categories, workers=workers, preview=preview,
+                        gripper=Gripper(max_opening=stroke, jaw_size=jaw), shard=_shard(shard))
     mix = ", ".join(f"{k} {v}" for k, v in sorted(s["categories"].items()))
     click.echo(f"{s['images']} images ({mix}); {s['positives']} positive, {s['negatives']} negative rectangles")
     rate = f", {s['images_per_second']:.1f} images/s" if s["images_per_second"] else ""
@@ -193,17 +200,15 @@ def scenes(out, count, seed, camera, categories, workers, preview, check, stroke
 @click.option("--val-fraction", default=0.1, show_default=True, help="Share of images (or objects) for val/.")
 @click.option("--test-fraction", default=0.0, show_default=True, help="Share of images (or objects) for test/.")
 @click.option("--seed", default=0, show_default=True, help="Seed of the split.")
-def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fraction, test_fraction, seed):
+@_library_call
+def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fraction, test_fraction, seed, problems):
     """Write Pix2Pix pairs (aligned A|B layout) from DATASET into OUT."""
     from .datasets.drawing import RectangleStyle
     from .generators.pix2pix.pairs import make_pairs
 
-    problems = Problems(echo=lambda line: click.echo(line, err=True))
-    try:
-        s = make_pairs(dataset, out, size, crop, crop_size, RectangleStyle(thickness=thickness), targets, split,
-                       val_fraction, test_fraction, seed, problems)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    s = make_pairs(dataset, out, size=size, crop=crop, crop_size=crop_size, style=RectangleStyle(thickness=thickness),
+                   targets=targets, split=split, val_fraction=val_fraction, test_fraction=test_fraction, seed=seed,
+                   problems=problems)
     click.echo(f"{s['images']} images -> pairs: " + ", ".join(f"{k} {v}" for k, v in s["pairs"].items() if v))
     click.echo(f"median rectangle in the crop: h {s['median_h']:.1f} px, w {s['median_w']:.1f} px")
     click.echo(f"wrote aligned pairs -> {out}/train, {out}/val; manifest -> {s['manifest']}")
@@ -242,6 +247,7 @@ def _config_option(name: str, *decls, **kw):
 @click.option("--device", default="auto", show_default=True, help="'auto' (CUDA when present), 'cpu', 'cuda', 'cuda:1'.")
 @click.option("--resume", is_flag=True, help="Continue RUN/latest.pt exactly.")
 @click.pass_context
+@_library_call
 def train(ctx, pairs_dir, run, paper, device, resume, **options):
     """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt).
 
@@ -261,10 +267,7 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
             raise click.UsageError(f"--paper sets {', '.join(clash)} to the paper's values; give one or the other")
         options.update(PAPER)
     cfg = TrainConfig(**options)
-    try:
-        s = train_(pairs_dir, run, cfg, device=device, resume=resume, score_fn=grasp_scores)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    s = train_(pairs_dir, run, cfg, device=device, resume=resume, score_fn=grasp_scores)
     click.echo(f"trained to step {s['step']} in {s['seconds']:.0f} s ({s['seconds_per_step'] * 1000:.0f} ms/step)")
     if s["best"]:
         click.echo(f"best checkpoint: step {s['best']['step']} -> {run}/best.pt")
@@ -282,16 +285,13 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
 @click.option("--views", default=1, show_default=True,
               help="Also run on up to 8 symmetries of each crop, each output mapped back.")
 @click.option("--seed", default=0, show_default=True, help="Seed of the stochastic samples.")
-def generate(checkpoint, images, out, batch_size, device, stochastic, samples, views, seed):
+@_library_call
+def generate(checkpoint, images, out, batch_size, device, stochastic, samples, views, seed, problems):
     """Draw rectangles on every image of IMAGES with a trained CHECKPOINT."""
     from .generators.pix2pix.inference import generate_folder
 
-    problems = Problems(echo=lambda line: click.echo(line, err=True))
-    try:
-        s = generate_folder(checkpoint, images, out, batch_size, device, stochastic, samples, seed, views=views,
-                            problems=problems)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    s = generate_folder(checkpoint, images, out, batch_size=batch_size, device=device, stochastic=stochastic,
+                        samples=samples, seed=seed, views=views, problems=problems)
     click.echo(f"generated {s['outputs']} images for {s['images']} inputs -> {out}; manifest -> {s['manifest']}")
     click.echo(s["skipped"])
 
@@ -302,15 +302,12 @@ def generate(checkpoint, images, out, batch_size, device, stochastic, samples, v
 @click.option("--inputs", type=click.Path(), default=None, help="The same images without rectangles.")
 @click.option("--thickness", default=2.0, show_default=True, help="Line width the rectangles were drawn with.")
 @click.option("--filled", is_flag=True, help="Read marks with no readable outline as filled patches (generator output).")
-def extract(generated, out, inputs, thickness, filled):
+@_library_call
+def extract(generated, out, inputs, thickness, filled, problems):
     """Read the rectangles drawn in GENERATED images into Cornell labels in OUT."""
     from .annotator.annotate import extract_folder
 
-    problems = Problems(echo=lambda line: click.echo(line, err=True))
-    try:
-        s = extract_folder(generated, out, inputs, thickness, filled=filled, problems=problems)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    s = extract_folder(generated, out, inputs=inputs, thickness=thickness, filled=filled, problems=problems)
     click.echo(f"{s['images']} images: {s['labels']} labels; " + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()))
     click.echo(f"wrote labels -> {out}; poses -> {s['table']}")
     click.echo(s["skipped"])
@@ -337,8 +334,9 @@ def extract(generated, out, inputs, thickness, filled):
 @click.option("--batch-size", default=8, show_default=True, help="Images per generator call.")
 @click.option("--depth", "depth_dir", type=click.Path(), default=None,
               help="Folder of depth images, for images without depth beside them.")
+@_library_call
 def annotate(checkpoint, images, out, samples, views, route_mode, refine_mode, fallback, overlays, shard, device,
-             batch_size, depth_dir):
+             batch_size, depth_dir, problems):
     """Label every image of IMAGES with a trained CHECKPOINT into OUT.
 
     OUT is a complete Cornell tree (images linked, cpos/cneg, d.tiff depth) with
@@ -346,14 +344,10 @@ def annotate(checkpoint, images, out, samples, views, route_mode, refine_mode, f
     """
     from .annotator.annotate import annotate as annotate_
 
-    problems = Problems(echo=lambda line: click.echo(line, err=True))
-    try:
-        s = annotate_(checkpoint, images, out, samples=samples, views=views, route_mode=route_mode,
-                      refine_mode=refine_mode, overlays=overlays, shard=_shard(shard),
-                      fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
-                      depth_dir=depth_dir, problems=problems)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    s = annotate_(checkpoint, images, out, samples=samples, views=views, route_mode=route_mode,
+                  refine_mode=refine_mode, overlays=overlays, shard=_shard(shard),
+                  fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
+                  depth_dir=depth_dir, problems=problems)
     click.echo(f"{s['images']} images: {s['labelled']} labelled, {s['rejected']} without a label; "
                f"{s['labels']} labels ({', '.join(f'{k} {v}' for k, v in s['routes'].items())})")
     click.echo("candidates: " + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()))
@@ -373,15 +367,13 @@ def annotate(checkpoint, images, out, samples, views, route_mode, refine_mode, f
 @click.option("--noise", default=0.001, show_default=True, help="RMS error of a simulated camera point, m.")
 @click.option("--table-height", default=None, type=float, help="Table top z in the robot frame, m.")
 @click.option("--seed", default=0, show_default=True, help="Seed of the simulated observations.")
+@_library_call
 def calibrate(observations, intrinsics, out, simulate, count, noise, table_height, seed):
     """Fit the camera-to-robot transform R_T_C from OBSERVATIONS.csv (or --simulate)."""
     from .calibration.camera import calibrate_camera
 
-    try:
-        s = calibrate_camera(out, observations, intrinsics=intrinsics, simulate=simulate, count=count, noise=noise,
-                             table_height=table_height, seed=seed)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    s = calibrate_camera(out, observations, intrinsics=intrinsics, simulate=simulate, count=count, noise=noise,
+                         table_height=table_height, seed=seed)
     if simulate:
         click.echo(f"simulated {count} observations ({noise * 1000:.1f} mm noise) -> {s['observations']}")
     click.echo(f"R_T_C from {s['n']} pairs: RMS residual {s['rms'] * 1000:.2f} mm, "
@@ -399,17 +391,14 @@ def calibrate(observations, intrinsics, out, simulate, count, noise, table_heigh
 @click.option("--depth", "depth_dir", type=click.Path(), default=None, help="Folder of <image_id>d.tiff depth.")
 @click.option("--replay", is_flag=True, help="Play every trajectory on the pybullet Baxter (collisions).")
 @click.option("--stroke", default=0.10, show_default=True, help="Gripper's largest opening, m.")
-def check(labels, out, calibration_path, depth_dir, replay, stroke):
+@_library_call
+def check(labels, out, calibration_path, depth_dir, replay, stroke, problems):
     """Check that the Baxter left arm can execute each label of LABELS; report into OUT."""
     from .datasets.gripper import Gripper
     from .robot_check.report import check_labels
 
-    problems = Problems(echo=lambda line: click.echo(line, err=True))
-    try:
-        s = check_labels(labels, out, calibration_path, depth_dir, replay, gripper=Gripper(max_opening=stroke),
-                         problems=problems)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    s = check_labels(labels, out, calibration_path, depth_dir=depth_dir, replay=replay, gripper=Gripper(max_opening=stroke),
+                     problems=problems)
     click.echo(f"{s['labels']} labels on {s['images']} images: {s['feasible']} feasible ({s['feasible_share']:.1%})")
     click.echo("reasons: " + ", ".join(f"{k} {v}" for k, v in s["reasons"].items()))
     click.echo(f"{s['labels_per_second']:.0f} labels/s (IK + resolved-rate{' + replay' if replay else ''})")
@@ -422,16 +411,14 @@ def check(labels, out, calibration_path, depth_dir, replay, stroke):
 @click.option("--quick", is_flag=True, help="A smaller run (about 2 minutes).")
 @click.option("--checkpoint", type=click.Path(), default=None, help="Use this model instead of training one.")
 @click.option("--seed", default=0, show_default=True, help="Seed of every stage; the same seed, the same files.")
+@_library_call
 def demo(out, quick, checkpoint, seed):
     """Run the whole pipeline on the built-in synthetic default and write OUT/index.html."""
     from .demo import DemoConfig, run_demo
 
     cfg = DemoConfig.quick() if quick else DemoConfig()
     cfg.seed = seed
-    try:
-        s = run_demo(out, cfg, checkpoint, echo=click.echo)
-    except (InputError, ValueError) as err:
-        _fail(err)
+    s = run_demo(out, cfg, checkpoint, echo=click.echo)
     st = s["stages"]
     ev = st["evaluate"]
     click.echo("")

@@ -60,7 +60,7 @@ def _rows(image_rel, image_id, params, status, score, source, route_name, rect_i
     return row
 
 
-def extract_folder(generated, out, inputs=None, thickness: float = 2.0, plate_color=(0, 255, 0),
+def extract_folder(generated, out, *, inputs=None, thickness: float = 2.0, plate_color=(0, 255, 0),
                    opening_color=(255, 255, 0), filled: bool = False, problems: Problems | None = None,
                    progress: bool = True) -> dict:
     """Poses from images that already carry drawn rectangles (no model).
@@ -289,7 +289,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     return labels + rejected
 
 
-def annotate(checkpoint, images, out, samples: int = 1, views: int = 8, route_mode: str = "auto",
+def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route_mode: str = "auto",
              refine_mode: str = "fixed", overlays: bool = False, shard: tuple[int, int] = (0, 1),
              fallback: str | None = None, device: str = "auto", batch_size: int = 8, seed: int = 0,
              depth_dir=None, problems: Problems | None = None, progress: bool = True) -> dict:

@@ -77,7 +77,7 @@ def read_rectangle_table(path, problems: Problems | None = None, require_images:
     return samples_to_table(samples, source=fmt)
 
 
-def convert(src, dst, to: str | None = None, depth_dir=None, image_root: str | None = None,
+def convert(src, dst, *, to: str | None = None, depth_dir=None, image_root: str | None = None,
             problems: Problems | None = None) -> dict:
     """Convert a grasp dataset between Cornell, Jacquard, Parquet and Label Studio.
 
@@ -172,6 +172,7 @@ def _category_columns(table: pa.Table) -> list[str]:
 def evaluate(
     pred,
     gt,
+    *,
     top_k: int = 1,
     iou_threshold: float = 0.25,
     angle_threshold: float = 30.0,

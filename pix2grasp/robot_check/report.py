@@ -42,7 +42,7 @@ def _depth_for(image_rel: str, depth_rel: str | None, root: Path, depth_dir: Pat
     return read_depth(path) if path is not None else None
 
 
-def check_labels(labels, out, calibration, depth_dir=None, replay: bool = False, gripper: Gripper = BAXTER_GRIPPER,
+def check_labels(labels, out, calibration, *, depth_dir=None, replay: bool = False, gripper: Gripper = BAXTER_GRIPPER,
                  arm: DHArm = BAXTER_LEFT_GRIPPER, use_table: bool = True, overlays: int = 12,
                  problems: Problems | None = None, progress: bool = True) -> dict:
     """Check every label of a dataset on the simulated Baxter and write the report.

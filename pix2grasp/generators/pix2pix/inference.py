@@ -126,7 +126,7 @@ class Pix2PixModel:
             self.G.eval()
 
 
-def generate_folder(checkpoint, images, out, batch_size: int = 8, device: str = "auto", stochastic: bool = False,
+def generate_folder(checkpoint, images, out, *, batch_size: int = 8, device: str = "auto", stochastic: bool = False,
                     samples: int = 1, seed: int = 0, views: int = 1, problems: Problems | None = None,
                     progress: bool = True) -> dict:
     """Generate rectangles for every image of a folder.

@@ -86,6 +86,7 @@ def nearest_to_centre(corners: np.ndarray) -> int:
 def make_pairs(
     dataset,
     out,
+    *,
     size: int = 256,
     crop: str = "object",
     crop_size: int = 300,

@@ -306,6 +306,7 @@ def train(
     pairs,
     run,
     config: TrainConfig,
+    *,
     device: str = "auto",
     resume: bool = False,
     score_fn: Callable | None = None,

@@ -381,6 +381,7 @@ def _check_args(out: Path, count: int, camera: str, categories) -> tuple:
 def generate_scenes(
     out,
     count: int,
+    *,
     seed: int = 0,
     camera: str = "cornell",
     categories=CATEGORIES,
