@@ -133,14 +133,13 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     def _evaluate():
         import pyarrow as pa
 
-        from .datasets.tables import read_table, write_table
+        from .datasets.tables import read_table
 
         table = read_table(out / "annotate" / "annotations.parquet")
-        result, breakdown = evaluate(out / "annotate" / "annotations.parquet", held, problems=quiet)
+        result, breakdown = evaluate(table, held, problems=quiet)
         # Pix2Pix alone: images whose label fell back to the geometric baseline count as rejected (wrong).
         own = table.filter(pa.array(np.array(table.column("source").to_pylist()) == "pix2pix"))
-        write_table(out / "annotate" / "pix2pix_only.parquet", own)
-        alone, alone_break = evaluate(out / "annotate" / "pix2pix_only.parquet", held, problems=quiet)
+        alone, alone_break = evaluate(own, held, problems=quiet)
         base_dir = out / "baseline"
         from .generators.pix2pix.inference import Pix2PixModel
 

@@ -68,10 +68,6 @@ class Intrinsics:
         """``K^-1``: image (u, v, 1) to a camera ray (eq. 18)."""
         return np.linalg.inv(self.K)
 
-    @property
-    def vertical_fov_deg(self) -> float:
-        return float(np.degrees(2 * np.arctan(self.height / (2 * self.fy))))
-
     def project(self, points) -> np.ndarray:
         """Camera-frame points (..., 3) to pixels (..., 2)."""
         p = np.asarray(points, dtype=np.float64)

@@ -70,7 +70,9 @@ def read_samples(path, problems: Problems | None = None, require_images: bool = 
 
 
 def read_rectangle_table(path, problems: Problems | None = None, require_images: bool = True) -> pa.Table:
-    """A rectangle table (see :mod:`pix2grasp.datasets.tables`) from any supported dataset."""
+    """A rectangle table (see :mod:`pix2grasp.datasets.tables`) from any supported dataset, or the table itself."""
+    if isinstance(path, pa.Table):
+        return path
     if detect_format(path) == "parquet":
         return read_table(path)
     samples, fmt = read_samples(path, problems, require_images)
@@ -182,15 +184,15 @@ def evaluate(
 
     Parameters
     ----------
-    pred : str or Path
-        A folder of Cornell label files (the first rectangle of a file is the
+    pred : str, Path or pyarrow.Table
+        A rectangle table, a folder of Cornell label files (the first rectangle of a file is the
         top-ranked one; images need not be there) or a Parquet of predictions
         (``rect_index`` = rank; rows with a ``status`` other than ``ok`` are
         not predictions). Where the table also has ``source_image_id`` (the
         output of ``annotate``), predictions are matched by whichever of the
         two ids names more ground-truth images.
-    gt : str or Path
-        A Cornell or Jacquard folder, or a Parquet table; positives only.
+    gt : str, Path or pyarrow.Table
+        A Cornell or Jacquard folder, a Parquet table (file or parts) or a table; positives only.
     top_k, iou_threshold, angle_threshold
         See :func:`pix2grasp.datasets.metric.evaluate_rectangles`.
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from ...datasets.cameras import CameraSetup
 from ...datasets.images import read_depth
+from .grasps import box_face_angle_error
 
 __all__ = ["validate_scenes"]
 
@@ -73,8 +74,7 @@ def validate_scenes(root, table_tolerance: float = 0.003, box_tolerance_deg: flo
             normals = np.asarray(r["face_normals"], dtype=float)[:, :2]
             ang_n = np.arctan2(normals[:, 1], normals[:, 0])
             th = np.asarray(r["positives_table"], dtype=float)[:, 2]
-            d = np.abs((th[:, None] - ang_n[None, :] + np.pi / 2) % np.pi - np.pi / 2).min(axis=1)
-            box_err.append(np.degrees(d))
+            box_err.append(np.degrees(box_face_angle_error(th, ang_n)))
     crosses = np.concatenate(crosses)
     on_table = np.concatenate(on_table)
     cats = np.array(cats)
