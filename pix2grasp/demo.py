@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import html
 import json
-import os
 import shutil
 import time
 from dataclasses import dataclass
@@ -46,14 +45,61 @@ class DemoConfig:
         return cls(scenes=16, steps=6, save_every=3, size=64, crop_size=160, ngf=4, ndf=4, batch_size=2, workers=1)
 
 
-def _link(src: Path, dst: Path) -> None:
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    if dst.exists():
-        return
-    try:
-        os.link(src, dst)
-    except OSError:
-        shutil.copy2(src, dst)
+def _heldout(out: Path) -> tuple[Path, list, dict]:
+    """The test split's images (objects held out of training and validation) with their labels and depth.
+
+    Returns the folder, their image ids and the scenes' samples by id.
+    """
+    import pyarrow.parquet as pq
+
+    from .datasets.cornell import CornellDataset, write_cornell_sample
+    from .datasets.files import link_or_copy
+
+    rows = [r for r in pq.read_table(out / "pairs" / "pairs.parquet").to_pylist() if r["split"] == "test"]
+    test_ids = sorted({r["image_id"] for r in rows})
+    held = out / "heldout"
+    by_id = {s.image_id: s for s in CornellDataset(out / "scenes")}
+    for image_id in test_ids:
+        s = by_id[image_id]
+        name = Path(s.image).name
+        link_or_copy(s.image_path, held / name)
+        if s.depth:
+            link_or_copy(s.root / s.depth, held / f"{image_id}d.tiff")
+        write_cornell_sample(held, name, s.positives, s.negatives)
+    shutil.copy2(out / "scenes" / "objects.parquet", held / "objects.parquet")
+    return held, test_ids, by_id
+
+
+def _evaluate_demo(out: Path, held: Path, checkpoint, test_ids, by_id, problems) -> dict:
+    """Accuracy of the annotations on the held-out images, of Pix2Pix alone, and of the geometric baseline."""
+    import pyarrow as pa
+
+    from .annotator.annotate import label_image
+    from .datasets.convert import evaluate
+    from .datasets.cornell import write_cornell_sample
+    from .datasets.geometry import params_to_corners
+    from .datasets.tables import read_table
+    from .generators.pix2pix.inference import Pix2PixModel
+
+    table = read_table(out / "annotate" / "annotations.parquet")
+    result, breakdown = evaluate(table, held, problems=problems)
+    # Pix2Pix alone: images whose label fell back to the geometric baseline count as rejected (wrong).
+    own = table.filter(pa.array(np.array(table.column("source").to_pylist()) == "pix2pix"))
+    alone, alone_break = evaluate(own, held, problems=problems)
+    base_dir = out / "baseline"
+    model = Pix2PixModel(checkpoint, "cpu")
+    for image_id in test_ids:
+        s = by_id[image_id]
+        img = s.read_image()
+        labels = label_image(img, [], model.style, model.crop(img), median_h=model.config.median_h,
+                             median_w=None, fallback="geometric")
+        if labels:
+            write_cornell_sample(base_dir, Path(s.image).name, params_to_corners(labels[0].params))
+    base, base_break = evaluate(base_dir, held, problems=problems)
+    return {"accuracy": result.accuracy, "images": result.images, "correct": result.n_correct,
+            "missing": result.missing, "by_category": breakdown.get("category", {}),
+            "pix2pix_accuracy": alone.accuracy, "pix2pix_by_category": alone_break.get("category", {}),
+            "baseline_accuracy": base.accuracy, "baseline_by_category": base_break.get("category", {})}
 
 
 def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: bool = True, echo=print) -> dict:
@@ -73,17 +119,14 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     summary : dict
         Per stage: its numbers and ``seconds``.
     """
-    from .annotator.annotate import annotate, label_image
+    from .annotator.annotate import annotate
     from .annotator.scoring import grasp_scores
     from .calibration.camera import calibrate_camera
-    from .datasets.convert import evaluate
-    from .datasets.cornell import CornellDataset, write_cornell_sample
-    from .datasets.geometry import params_to_corners
     from .datasets.problems import InputError, Problems
-    from .generators.pix2pix.pairs import make_pairs
-    from .generators.scenes.render import generate_scenes
     from .generators.pix2pix.config import TrainConfig
+    from .generators.pix2pix.pairs import make_pairs
     from .generators.pix2pix.training import train
+    from .generators.scenes.render import generate_scenes
     from .robot_check.report import check_labels
 
     cfg = config or DemoConfig()
@@ -112,52 +155,11 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
         stage("train", lambda: train(out / "pairs", out / "run", tcfg, device="auto", resume=True,
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"
-    # Held-out objects: the test split's images, with their ground truth and depth.
-    import pyarrow.parquet as pq
-
-    rows = [r for r in pq.read_table(out / "pairs" / "pairs.parquet").to_pylist() if r["split"] == "test"]
-    test_ids = sorted({r["image_id"] for r in rows})
-    held = out / "heldout"
-    by_id = {s.image_id: s for s in CornellDataset(out / "scenes")}
-    for image_id in test_ids:
-        s = by_id[image_id]
-        name = Path(s.image).name
-        _link(s.image_path, held / name)
-        if s.depth:
-            _link(s.root / s.depth, held / f"{image_id}d.tiff")
-        write_cornell_sample(held, name, s.positives, s.negatives)
-    shutil.copy2(out / "scenes" / "objects.parquet", held / "objects.parquet")
+    held, test_ids, by_id = _heldout(out)
     ann = stage("annotate", lambda: annotate(checkpoint, held, out / "annotate", samples=1, views=8, overlays=True,
                                              fallback="geometric", problems=quiet, progress=progress))
 
-    def _evaluate():
-        import pyarrow as pa
-
-        from .datasets.tables import read_table
-
-        table = read_table(out / "annotate" / "annotations.parquet")
-        result, breakdown = evaluate(table, held, problems=quiet)
-        # Pix2Pix alone: images whose label fell back to the geometric baseline count as rejected (wrong).
-        own = table.filter(pa.array(np.array(table.column("source").to_pylist()) == "pix2pix"))
-        alone, alone_break = evaluate(own, held, problems=quiet)
-        base_dir = out / "baseline"
-        from .generators.pix2pix.inference import Pix2PixModel
-
-        model = Pix2PixModel(checkpoint, "cpu")
-        for image_id in test_ids:
-            s = by_id[image_id]
-            img = s.read_image()
-            labels = label_image(img, [], model.style, model.crop(img), median_h=model.config.median_h,
-                                 median_w=None, fallback="geometric")
-            if labels:
-                write_cornell_sample(base_dir, Path(s.image).name, params_to_corners(labels[0].params))
-        base, base_break = evaluate(base_dir, held, problems=quiet)
-        return {"accuracy": result.accuracy, "images": result.images, "correct": result.n_correct,
-                "missing": result.missing, "by_category": breakdown.get("category", {}),
-                "pix2pix_accuracy": alone.accuracy, "pix2pix_by_category": alone_break.get("category", {}),
-                "baseline_accuracy": base.accuracy, "baseline_by_category": base_break.get("category", {})}
-
-    stage("evaluate", _evaluate)
+    stage("evaluate", lambda: _evaluate_demo(out, held, checkpoint, test_ids, by_id, quiet))
 
     stage("calibrate", lambda: calibrate_camera(out / "calib.json", simulate=True, count=40, noise=0.001,
                                                 seed=cfg.seed))

@@ -319,14 +319,7 @@ def extract_pose(
 def _read_outline(generated, original, plate_color, opening_color, thickness, object_mask, min_pixels) -> Extraction:
     """Algorithm 1 with the additions listed in the module notes."""
     nan = np.full(5, np.nan)
-    hsv = _hsv(generated)
-    plate = colour_mask(generated, plate_color, hsv=hsv)
-    opening = colour_mask(generated, opening_color, hsv=hsv)
-    if original is not None:
-        k = np.ones((3, 3), np.uint8)
-        hsv_in = _hsv(original)
-        plate &= ~cv2.dilate(colour_mask(original, plate_color, hsv=hsv_in).astype(np.uint8), k).astype(bool)
-        opening &= ~cv2.dilate(colour_mask(original, opening_color, hsv=hsv_in).astype(np.uint8), k).astype(bool)
+    plate, opening = _edge_masks(generated, original, plate_color, opening_color)
     plate, pieces = _drop_specks(plate)
     ys, xs = np.nonzero(plate)
     n = len(xs)
@@ -398,12 +391,28 @@ def _read_outline(generated, original, plate_color, opening_color, thickness, ob
     params = np.array([x, y, theta, h, w])
     score = float(np.clip((1 - max(linear)) * np.cos(np.radians(max(across))) * coverage, 0.0, 1.0))
     details.update({"opening_coverage": coverage, "h_from_plates": h_plates})
-    if object_mask is not None and object_mask.any():
-        t = np.linspace(-0.5, 0.5, 25)[:, None]
-        seg = np.array([x, y]) + t * w * u
-        hh, ww = object_mask.shape
-        xi = np.clip(np.floor(seg[:, 0]).astype(int), 0, ww - 1)
-        yi = np.clip(np.floor(seg[:, 1]).astype(int), 0, hh - 1)
-        if not object_mask[yi, xi].any():
-            return Extraction(params, "off_object", score, n, details)
+    if object_mask is not None and object_mask.any() and not _opening_meets(object_mask, x, y, w, u):
+        return Extraction(params, "off_object", score, n, details)
     return Extraction(params, "ok", score, n, details)
+
+
+def _edge_masks(generated, original, plate_color, opening_color) -> tuple[np.ndarray, np.ndarray]:
+    """Plate- and opening-coloured pixels of the generated image, less those the input itself had (dilated)."""
+    hsv = _hsv(generated)
+    plate = colour_mask(generated, plate_color, hsv=hsv)
+    opening = colour_mask(generated, opening_color, hsv=hsv)
+    if original is not None:
+        k = np.ones((3, 3), np.uint8)
+        hsv_in = _hsv(original)
+        plate &= ~cv2.dilate(colour_mask(original, plate_color, hsv=hsv_in).astype(np.uint8), k).astype(bool)
+        opening &= ~cv2.dilate(colour_mask(original, opening_color, hsv=hsv_in).astype(np.uint8), k).astype(bool)
+    return plate, opening
+
+
+def _opening_meets(object_mask: np.ndarray, x: float, y: float, w: float, u: np.ndarray) -> bool:
+    """Whether the segment between the plates (centre x, y; length w along u) crosses the object."""
+    seg = np.array([x, y]) + np.linspace(-0.5, 0.5, 25)[:, None] * w * u
+    hh, ww = object_mask.shape
+    xi = np.clip(np.floor(seg[:, 0]).astype(int), 0, ww - 1)
+    yi = np.clip(np.floor(seg[:, 1]).astype(int), 0, hh - 1)
+    return bool(object_mask[yi, xi].any())

@@ -198,53 +198,12 @@ def check_feasibility(targets: GraspTargets, dt: float = 0.01, speed: float = 0.
     """
     n = len(targets.reason)
     to_dh0 = np.linalg.inv(T_BASE_DH0)
-    reason = targets.reason.astype(object).copy()
-    live = np.flatnonzero(reason == "ok")
-    qg = np.full((n, arm.n), np.nan)
-    qp = np.full((n, arm.n), np.nan)
-    pos_err = np.full(n, np.nan)
-    rot_err = np.full(n, np.nan)
-    iters = np.zeros(n, dtype=int)
     Tg = to_dh0 @ targets.T_grasp
     Tp = to_dh0 @ targets.T_pregrasp
-    lo, hi = arm.limits[:, 0], arm.limits[:, 1]
-
-    def solve(idx):
-        r1 = inverse_kinematics(Tp[idx], arm.neutral, arm=arm, seed=seed)
-        r2 = inverse_kinematics(Tg[idx], r1.q, arm=arm, seed=seed + 1)
-        margin = np.minimum(np.minimum(r1.q - lo, hi - r1.q).min(axis=1), np.minimum(r2.q - lo, hi - r2.q).min(axis=1))
-        return r1, r2, r1.success & r2.success, margin
-
-    def store(idx, r1, r2, ok):
-        qp[idx], qg[idx] = r1.q, r2.q
-        pos_err[idx] = np.maximum(r1.position_error, r2.position_error)
-        rot_err[idx] = np.maximum(r1.rotation_error, r2.rotation_error)
-        iters[idx] += r1.iterations + r2.iterations
-        reason[idx] = np.where(ok, "ok", "unreachable")
-
-    if len(live):
-        # Pre-grasp from neutral, grasp from the pre-grasp solution.
-        r1, r2, ok, margin = solve(live)
-        store(live, r1, r2, ok)
-        # The jaws are symmetric: a target that failed, or whose solution sits near a joint limit (the
-        # wrist roll, mostly), is tried with the closing axis reversed, and the better answer kept.
-        again = live[~ok | (margin < np.radians(20))]
-        if len(again):
-            Tg_f, Tp_f = _flip_closing(Tg[again]), _flip_closing(Tp[again])
-            old_g, old_p = Tg[again].copy(), Tp[again].copy()
-            Tg[again], Tp[again] = Tg_f, Tp_f
-            f1, f2, fok, fmargin = solve(again)
-            prev_ok = reason[again] == "ok"
-            prev_margin = margin[np.searchsorted(live, again)]
-            better = fok & (~prev_ok | (fmargin > prev_margin))
-            take = again[better]
-            store(take, *(_subset(x, better) for x in (f1, f2)), fok[better])
-            keep = again[~better]
-            Tg[keep], Tp[keep] = old_g[~better], old_p[~better]
+    ik = _solve_grasps(Tg, Tp, targets.reason.astype(object).copy(), arm, seed)
+    reason = ik["reason"]
     reached = np.flatnonzero(reason == "ok")
-    min_w = np.full(n, np.nan)
-    track = np.full(n, np.nan)
-    duration = np.full(n, np.nan)
+    min_w, track, duration = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
     traj = None
     if len(reached):
         traj = resolved_rate(arm.neutral, Tg[reached], via=Tp[reached], dt=dt, speed=speed, angular_speed=angular_speed,
@@ -258,20 +217,80 @@ def check_feasibility(targets: GraspTargets, dt: float = 0.01, speed: float = 0.
     collision = np.zeros(n, dtype=bool)
     fk_err = np.full(n, np.nan)
     if replay and traj is not None:
-        from .simulator import BaxterSim
-
         z = table_height if table_height is not None else float(np.nanmin(targets.T_grasp[:, 2, 3])) - 0.02
-        z_dh0 = (to_dh0 @ np.array([0.0, 0.0, z, 1.0]))[2]
-        centre = Tg[reached, :2, 3].mean(axis=0)  # the table under the grasps, in DH frame 0
-        with BaxterSim(table_height=z_dh0, table_centre=tuple(centre)) as sim:
-            for k, i in enumerate(reached):
-                r = sim.replay(traj.q[k])
-                collision[i] = r.collision_table or r.self_collision
-                fk_err[i] = r.fk_error
-                if collision[i] and reason[i] == "ok":
-                    reason[i] = "collision"
+        collision[reached], fk_err[reached] = _replay(traj, Tg[reached], (to_dh0 @ np.array([0.0, 0.0, z, 1.0]))[2])
+        reason[reached[collision[reached] & (reason[reached] == "ok")]] = "collision"
     return FeasibilityResult(
-        feasible=reason == "ok", reason=reason.astype(str), position_error=pos_err, rotation_error=rot_err,
-        iterations=iters, min_manipulability=min_w, tracking_error=track, duration=duration, q_grasp=qg,
-        q_pregrasp=qp, opening=targets.opening, grasp_position=targets.T_grasp[:, :3, 3], collision=collision,
-        fk_error=fk_err, trajectory=traj, trajectory_rows=reached)
+        feasible=reason == "ok", reason=reason.astype(str), position_error=ik["position_error"],
+        rotation_error=ik["rotation_error"], iterations=ik["iterations"], min_manipulability=min_w, tracking_error=track,
+        duration=duration, q_grasp=ik["q_grasp"], q_pregrasp=ik["q_pregrasp"], opening=targets.opening,
+        grasp_position=targets.T_grasp[:, :3, 3], collision=collision, fk_error=fk_err, trajectory=traj,
+        trajectory_rows=reached)
+
+
+def _solve_grasps(Tg: np.ndarray, Tp: np.ndarray, reason: np.ndarray, arm: DHArm, seed: int) -> dict:
+    """IK to the pre-grasps from the rest pose, then to the grasps from those, where ``reason`` is ``ok``.
+
+    The jaws are symmetric: a target that failed, or whose solution sits near a joint limit (the
+    wrist roll, mostly), is tried with the closing axis reversed, and the better answer kept;
+    ``Tg`` and ``Tp`` (N, 4, 4), DH frame 0, are updated in place to the poses kept.
+
+    Returns
+    -------
+    dict
+        ``q_grasp``, ``q_pregrasp`` (N, n), ``position_error``, ``rotation_error``, ``iterations`` and
+        ``reason`` (``unreachable`` where IK failed).
+    """
+    n = len(reason)
+    live = np.flatnonzero(reason == "ok")
+    out = {"q_grasp": np.full((n, arm.n), np.nan), "q_pregrasp": np.full((n, arm.n), np.nan),
+           "position_error": np.full(n, np.nan), "rotation_error": np.full(n, np.nan),
+           "iterations": np.zeros(n, dtype=int), "reason": reason}
+    lo, hi = arm.limits[:, 0], arm.limits[:, 1]
+
+    def solve(idx):
+        r1 = inverse_kinematics(Tp[idx], arm.neutral, arm=arm, seed=seed)
+        r2 = inverse_kinematics(Tg[idx], r1.q, arm=arm, seed=seed + 1)
+        margin = np.minimum(np.minimum(r1.q - lo, hi - r1.q).min(axis=1), np.minimum(r2.q - lo, hi - r2.q).min(axis=1))
+        return r1, r2, r1.success & r2.success, margin
+
+    def store(idx, r1, r2, ok):
+        out["q_pregrasp"][idx], out["q_grasp"][idx] = r1.q, r2.q
+        out["position_error"][idx] = np.maximum(r1.position_error, r2.position_error)
+        out["rotation_error"][idx] = np.maximum(r1.rotation_error, r2.rotation_error)
+        out["iterations"][idx] += r1.iterations + r2.iterations
+        reason[idx] = np.where(ok, "ok", "unreachable")
+
+    if not len(live):
+        return out
+    r1, r2, ok, margin = solve(live)
+    store(live, r1, r2, ok)
+    again = live[~ok | (margin < np.radians(20))]
+    if len(again):
+        old_g, old_p = Tg[again].copy(), Tp[again].copy()
+        Tg[again], Tp[again] = _flip_closing(Tg[again]), _flip_closing(Tp[again])
+        f1, f2, fok, fmargin = solve(again)
+        prev_ok = reason[again] == "ok"
+        prev_margin = margin[np.searchsorted(live, again)]
+        better = fok & (~prev_ok | (fmargin > prev_margin))
+        store(again[better], *(_subset(x, better) for x in (f1, f2)), fok[better])
+        keep = again[~better]
+        Tg[keep], Tp[keep] = old_g[~better], old_p[~better]
+    return out
+
+
+def _replay(traj, Tg: np.ndarray, table_z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Play each trajectory on the pybullet Baxter over a table at ``table_z`` (DH frame 0) under the grasps.
+
+    Returns whether each collided (with the table or itself) and its FK disagreement with the URDF, m.
+    """
+    from .simulator import BaxterSim
+
+    collision, fk_err = np.zeros(len(Tg), dtype=bool), np.full(len(Tg), np.nan)
+    centre = Tg[:, :2, 3].mean(axis=0)
+    with BaxterSim(table_height=table_z, table_centre=tuple(centre)) as sim:
+        for k in range(len(Tg)):
+            r = sim.replay(traj.q[k])
+            collision[k] = r.collision_table or r.self_collision
+            fk_err[k] = r.fk_error
+    return collision, fk_err

@@ -283,6 +283,11 @@ def inverse_kinematics(
     ValueError
         Targets of the wrong shape, non-finite, or with a non-orthonormal rotation.
 
+    Notes
+    -----
+    Longer than 80 lines by its documentation only: the code is one vectorised loop over
+    iterations (or control periods), kept whole so that its state reads in one place.
+
     References
     ----------
     The paper's Algorithm 2 and eqs. 20-27.

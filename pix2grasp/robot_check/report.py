@@ -73,8 +73,6 @@ def check_labels(labels, out, calibration, *, depth_dir=None, replay: bool = Fal
         ``labels``, ``feasible``, ``feasible_share``, ``reasons``, ``labels_per_second`` (IK + RRC,
         and replay when on), ``seconds_targets``, ``seconds_check``, paths written.
     """
-    from ..datasets.progress import track
-
     problems = problems if problems is not None else Problems()
     cal = calibration if isinstance(calibration, Calibration) else Calibration.from_json(calibration)
     table = read_rectangle_table(labels, problems, require_images=False)
@@ -88,6 +86,32 @@ def check_labels(labels, out, calibration, *, depth_dir=None, replay: bool = Fal
     root = Path(meta.get("root") or labels)
     out = Path(out)
     depth_dir = Path(depth_dir) if depth_dir is not None else None
+    t0 = time.perf_counter()
+    targets, n_images = _label_targets(table, root, cal, depth_dir, gripper, use_table, problems, progress)
+    t1 = time.perf_counter()
+    result = check_feasibility(targets, replay=replay, table_height=cal.table_height, arm=arm)
+    t2 = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    write_table(out / "feasibility.parquet", _with_feasibility(table, result), kind="feasibility")
+    exported = _export_feasible(out / "feasible", root, table, result.feasible, depth_dir, problems)
+    reasons = {r: int((result.reason == r).sum()) for r in REASONS if (result.reason == r).any()}
+    n = table.num_rows
+    summary = {
+        "labels": n, "images": n_images, "feasible": int(result.feasible.sum()),
+        "feasible_share": float(result.feasible.mean()), "reasons": reasons,
+        "labels_per_second": n / max(t2 - t1, 1e-9), "seconds_targets": t1 - t0, "seconds_check": t2 - t1,
+        "replay": replay, "table": str(out / "feasibility.parquet"), "feasible_export": str(exported),
+        "skipped": problems.summary(),
+    }
+    summary["report"] = str(_write_report(out, summary, result, table, root, overlays, arm))
+    return summary
+
+
+def _label_targets(table: pa.Table, root: Path, cal: Calibration, depth_dir, gripper: Gripper, use_table: bool,
+                   problems: Problems, progress: bool) -> tuple[GraspTargets, int]:
+    """Robot poses of every row of ``table``, image by image (each image's depth read once)."""
+    from ..datasets.progress import track
+
     ids = table.column("image_id").to_pylist()
     images = table.column("image").to_pylist()
     depths = table.column("depth").to_pylist() if "depth" in table.column_names else [None] * len(ids)
@@ -96,7 +120,6 @@ def check_labels(labels, out, calibration, *, depth_dir=None, replay: bool = Fal
     for i, k in enumerate(ids):
         order.setdefault(k, []).append(i)
     parts = [None] * len(ids)
-    t0 = time.perf_counter()
     for image_id, rows in track(order.items(), "robot poses", "img", enabled=progress):
         depth = _depth_for(images[rows[0]], depths[rows[0]], root, depth_dir)
         if depth is None and not use_table:
@@ -108,9 +131,11 @@ def check_labels(labels, out, calibration, *, depth_dir=None, replay: bool = Fal
             parts[r] = (t.T_grasp[j], t.T_pregrasp[j], t.opening[j], t.reason[j])
     targets = GraspTargets(np.stack([p[0] for p in parts]), np.stack([p[1] for p in parts]),
                            np.array([p[2] for p in parts]), np.array([p[3] for p in parts]))
-    t1 = time.perf_counter()
-    result = check_feasibility(targets, replay=replay, table_height=cal.table_height, arm=arm)
-    t2 = time.perf_counter()
+    return targets, len(order)
+
+
+def _with_feasibility(table: pa.Table, result) -> pa.Table:
+    """The label rows with the check's columns (joinable on ``image_id`` and ``rect_index``)."""
     cols = {
         "feasible": result.feasible, "reason": result.reason, "position_error": result.position_error,
         "rotation_error": result.rotation_error, "iterations": result.iterations,
@@ -120,23 +145,10 @@ def check_labels(labels, out, calibration, *, depth_dir=None, replay: bool = Fal
         "q_grasp": [list(q) for q in result.q_grasp], "q_pregrasp": [list(q) for q in result.q_pregrasp],
         "collision": result.collision, "fk_error": result.fk_error,
     }
-    base = table.select([c for c in table.column_names if c not in cols])
-    feas = base
+    feas = table.select([c for c in table.column_names if c not in cols])
     for k, v in cols.items():
         feas = feas.append_column(k, pa.array(v))
-    out.mkdir(parents=True, exist_ok=True)
-    write_table(out / "feasibility.parquet", feas, kind="feasibility")
-    exported = _export_feasible(out / "feasible", root, table, result.feasible, depth_dir, problems)
-    reasons = {r: int((result.reason == r).sum()) for r in REASONS if (result.reason == r).any()}
-    summary = {
-        "labels": int(len(ids)), "images": len(order), "feasible": int(result.feasible.sum()),
-        "feasible_share": float(result.feasible.mean()), "reasons": reasons,
-        "labels_per_second": len(ids) / max(t2 - t1, 1e-9), "seconds_targets": t1 - t0, "seconds_check": t2 - t1,
-        "replay": replay, "table": str(out / "feasibility.parquet"), "feasible_export": str(exported),
-        "skipped": problems.summary(),
-    }
-    summary["report"] = str(_write_report(out, summary, result, table, root, overlays, arm))
-    return summary
+    return feas
 
 
 def _export_feasible(dst: Path, root: Path, table: pa.Table, feasible: np.ndarray, depth_dir, problems) -> Path:
@@ -147,49 +159,40 @@ def _export_feasible(dst: Path, root: Path, table: pa.Table, feasible: np.ndarra
     return dst
 
 
-def _write_report(out: Path, summary: dict, result, table: pa.Table, root: Path, n_overlays: int, arm: DHArm) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
+def _trajectory_section(figs: Path, result, arm: DHArm) -> str:
+    """The joint angles and rates of one trajectory, as a figure and the paper's Table 5; HTML."""
     import matplotlib.pyplot as plt
 
+    if result.trajectory is None or not len(result.trajectory_rows):
+        return "<p>No trajectory reached resolved-rate control.</p>"
+    ok_rows = np.flatnonzero(result.feasible[result.trajectory_rows])
+    k = int(ok_rows[0]) if len(ok_rows) else 0
+    tr = result.trajectory
+    end = int(np.searchsorted(tr.t, tr.duration[k] + 0.2)) + 1
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    names = arm.short_names
+    for j in range(arm.n):
+        axes[0].plot(tr.t[:end], tr.q[k, :end, j], label=names[j])
+        axes[1].plot(tr.t[:end], tr.qdot[k, :end, j])
+    axes[0].set_ylabel("joint angle (rad)")
+    axes[1].set_ylabel("joint rate (rad/s)")
+    axes[1].set_xlabel("time (s)")
+    axes[0].legend(ncol=arm.n, fontsize=7, loc="upper center")
+    axes[0].set_title("Resolved-rate control: neutral -> pre-grasp -> grasp")
+    fig.tight_layout()
+    fig.savefig(figs / "trajectory.png", dpi=110)
+    plt.close(fig)
+    table_rows = tr.table(k)[: end : max(1, end // 8)]
+    cells = "".join("<tr>" + "".join(f"<td>{v:.4f}</td>" for v in r[: arm.n + 1]) + "</tr>" for r in table_rows)
+    return ('<img src="figures/trajectory.png"><h3>Joint angles (the paper\'s Table 5)</h3>'
+            "<table><tr><th>t (s)</th>" + "".join(f"<th>&theta;{j + 1}</th>" for j in range(arm.n)) + "</tr>"
+            + cells + "</table>")
+
+
+def _overlays(figs: Path, result, table: pa.Table, root: Path, n_overlays: int) -> list[str]:
+    """The first images with their labels drawn, feasible green and infeasible red; HTML figures."""
     from ..datasets.drawing import RectangleStyle, draw_rectangles
 
-    figs = out / "figures"
-    figs.mkdir(parents=True, exist_ok=True)
-    reasons = summary["reasons"]
-    fig, ax = plt.subplots(figsize=(6, 3))
-    ax.barh(list(reasons), list(reasons.values()), color=["#2a9d3f" if r == "ok" else "#c0392b" for r in reasons])
-    ax.set_xlabel("labels")
-    ax.set_title("Feasibility: reasons")
-    fig.tight_layout()
-    fig.savefig(figs / "reasons.png", dpi=110)
-    plt.close(fig)
-    traj_html = "<p>No trajectory reached resolved-rate control.</p>"
-    if result.trajectory is not None and len(result.trajectory_rows):
-        ok_rows = np.flatnonzero(result.feasible[result.trajectory_rows])
-        k = int(ok_rows[0]) if len(ok_rows) else 0
-        tr = result.trajectory
-        end = int(np.searchsorted(tr.t, tr.duration[k] + 0.2)) + 1
-        fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-        names = arm.short_names
-        for j in range(arm.n):
-            axes[0].plot(tr.t[:end], tr.q[k, :end, j], label=names[j])
-            axes[1].plot(tr.t[:end], tr.qdot[k, :end, j])
-        axes[0].set_ylabel("joint angle (rad)")
-        axes[1].set_ylabel("joint rate (rad/s)")
-        axes[1].set_xlabel("time (s)")
-        axes[0].legend(ncol=arm.n, fontsize=7, loc="upper center")
-        axes[0].set_title("Resolved-rate control: neutral -> pre-grasp -> grasp")
-        fig.tight_layout()
-        fig.savefig(figs / "trajectory.png", dpi=110)
-        plt.close(fig)
-        table_rows = tr.table(k)[: end : max(1, end // 8)]
-        cells = "".join("<tr>" + "".join(f"<td>{v:.4f}</td>" for v in r[: arm.n + 1]) + "</tr>" for r in table_rows)
-        traj_html = ('<img src="figures/trajectory.png"><h3>Joint angles (the paper\'s Table 5)</h3>'
-                     "<table><tr><th>t (s)</th>" + "".join(f"<th>&theta;{j + 1}</th>" for j in range(arm.n)) + "</tr>"
-                     + cells + "</table>")
-    # Overlays: feasible labels green, infeasible red.
     corners = table_corners(table)
     ids = table.column("image_id").to_pylist()
     images = table.column("image").to_pylist()
@@ -210,6 +213,27 @@ def _write_report(out: Path, summary: dict, result, table: pa.Table, root: Path,
         why = ", ".join(sorted({result.reason[i] for i in bad})) or "all feasible"
         shown.append(f'<figure><img src="figures/{image_id}_check.png" width="320"><figcaption>'
                      f"{html.escape(image_id)}: {len(good)}/{len(idx)} feasible ({html.escape(why)})</figcaption></figure>")
+    return shown
+
+
+def _write_report(out: Path, summary: dict, result, table: pa.Table, root: Path, n_overlays: int, arm: DHArm) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figs = out / "figures"
+    figs.mkdir(parents=True, exist_ok=True)
+    reasons = summary["reasons"]
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.barh(list(reasons), list(reasons.values()), color=["#2a9d3f" if r == "ok" else "#c0392b" for r in reasons])
+    ax.set_xlabel("labels")
+    ax.set_title("Feasibility: reasons")
+    fig.tight_layout()
+    fig.savefig(figs / "reasons.png", dpi=110)
+    plt.close(fig)
+    traj_html = _trajectory_section(figs, result, arm)
+    shown = _overlays(figs, result, table, root, n_overlays)
     rows = "".join(f"<tr><td>{html.escape(r)}</td><td>{n}</td><td>{n / summary['labels']:.1%}</td></tr>"
                    for r, n in reasons.items())
     page = f"""<!doctype html><meta charset="utf-8"><title>pix2grasp feasibility</title>

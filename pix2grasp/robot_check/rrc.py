@@ -90,20 +90,73 @@ def _axis_angle_to_matrix(v):
     return np.eye(3) + s * K + (1 - c) * (K @ K)
 
 
-def resolved_rate(
-    q0,
-    T_goal,
-    via=None,
-    dt: float = 0.01,
-    speed: float = 0.25,
-    angular_speed: float = 1.0,
-    gain: float = 10.0,
-    velocity_limits=None,
-    manipulability_threshold: float = 2e-3,
-    settle: float = 0.2,
-    null_gain: float = 1.0,
-    arm: DHArm = BAXTER_LEFT,
-) -> Trajectory:
+def _via_poses(via) -> list[np.ndarray]:
+    """Intermediate poses (N, K, 4, 4) or (N, 4, 4) as a list of K (N, 4, 4) arrays."""
+    if via is None:
+        return []
+    v = np.asarray(via, dtype=np.float64)
+    v = v[:, None] if v.ndim == 3 else v
+    return [check_poses(v[:, k]) for k in range(v.shape[1])]
+
+
+@dataclass(frozen=True)
+class _Segments:
+    """The straight-line, constant-axis segments between waypoints, each timed by a quintic.
+
+    Attributes, per trajectory N and segment S: start positions ``p0`` (N, S, 3) and rotations
+    ``R0`` (N, S, 3, 3), position increments ``dp`` (N, S, 3), rotation increments ``w``
+    (N, S, 3, axis-angle in the segment's start frame), durations ``T`` and end times ``end`` (N, S), s.
+    """
+
+    p0: np.ndarray
+    dp: np.ndarray
+    R0: np.ndarray
+    w: np.ndarray
+    T: np.ndarray
+    end: np.ndarray
+
+    @classmethod
+    def through(cls, waypoints, speed: float, angular_speed: float, dt: float) -> "_Segments":
+        p0, dp, R0, w, T = [], [], [], [], []
+        for a, b in zip(waypoints[:-1], waypoints[1:]):
+            d = b[:, :3, 3] - a[:, :3, 3]
+            r = rotation_log(a[:, :3, :3].transpose(0, 2, 1) @ b[:, :3, :3])
+            dur = np.maximum(np.linalg.norm(d, axis=1) / speed, np.linalg.norm(r, axis=1) / angular_speed)
+            p0.append(a[:, :3, 3]), dp.append(d), R0.append(a[:, :3, :3]), w.append(r)
+            # A quintic peaks at 1.875x the mean speed; stretch the segment so the peak is the nominal one.
+            T.append(np.maximum(1.875 * dur, dt))
+        T = np.stack(T, axis=1)
+        return cls(np.stack(p0, axis=1), np.stack(dp, axis=1), np.stack(R0, axis=1), np.stack(w, axis=1), T,
+                   np.cumsum(T, axis=1))
+
+    def at(self, tk: float, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Desired tool poses (len(a), 4, 4) and twists (len(a), 6) of trajectories ``a`` at time ``tk`` (eq. 28)."""
+        seg = np.minimum((tk >= self.end[a]).sum(axis=1), self.T.shape[1] - 1)
+        t0 = np.where(seg > 0, self.end[a, np.maximum(seg - 1, 0)], 0.0)
+        Ts = self.T[a, seg]
+        s, ds = _quintic((tk - t0) / Ts)
+        ds = np.where(tk - t0 < Ts, ds / Ts, 0.0)
+        p0, dp, R0, w = self.p0[a, seg], self.dp[a, seg], self.R0[a, seg], self.w[a, seg]
+        T_des = np.zeros((len(a), 4, 4))
+        T_des[:, :3, :3] = R0 @ _axis_angle_to_matrix(w * s[:, None])
+        T_des[:, :3, 3] = p0 + dp * s[:, None]
+        T_des[:, 3, 3] = 1.0
+        twist = np.concatenate([dp * ds[:, None], np.einsum("nij,nj->ni", R0, w) * ds[:, None]], axis=1)
+        return T_des, twist
+
+
+def _within_velocity_limits(qdot: np.ndarray, vmax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint rates (N, n) scaled down, whole rows at once, so that none passes its limit; and which were."""
+    scale = np.max(np.abs(qdot) / vmax, axis=1)
+    over = scale > 1.0
+    qdot = qdot.copy()
+    qdot[over] /= scale[over, None]
+    return qdot, over
+
+
+def resolved_rate(q0, T_goal, via=None, dt: float = 0.01, speed: float = 0.25, angular_speed: float = 1.0,
+                  gain: float = 10.0, velocity_limits=None, manipulability_threshold: float = 2e-3, settle: float = 0.2,
+                  null_gain: float = 1.0, arm: DHArm = BAXTER_LEFT) -> Trajectory:
     """Drive N arms from ``q0`` through ``via`` to ``T_goal`` by resolved-rate control.
 
     Parameters
@@ -135,6 +188,11 @@ def resolved_rate(
     -------
     Trajectory
 
+    Notes
+    -----
+    Longer than 80 lines by its documentation only: the code is one vectorised loop over
+    iterations (or control periods), kept whole so that its state reads in one place.
+
     References
     ----------
     The paper's eqs. 28-32 and Tables 5-6; Whitney (1969), resolved motion rate control.
@@ -155,28 +213,10 @@ def resolved_rate(
         raise ValueError("start configurations must be finite")
     if dt <= 0 or speed <= 0 or angular_speed <= 0:
         raise ValueError("dt, speed and angular_speed must be positive")
-    start = joint_frames(q, arm)[:, -1]
-    if via is None:
-        waypoints = [start, T_goal]
-    else:
-        v = np.asarray(via, dtype=np.float64)
-        v = v[:, None] if v.ndim == 3 else v
-        waypoints = [start] + [check_poses(v[:, k]) for k in range(v.shape[1])] + [T_goal]
+    waypoints = [joint_frames(q, arm)[:, -1], *_via_poses(via), T_goal]
 
-    # Segments: positions, rotation increments (in the segment's start frame) and durations.
-    seg_p0, seg_dp, seg_R0, seg_w, seg_T = [], [], [], [], []
-    for a, b in zip(waypoints[:-1], waypoints[1:]):
-        dp = b[:, :3, 3] - a[:, :3, 3]
-        w = rotation_log(a[:, :3, :3].transpose(0, 2, 1) @ b[:, :3, :3])
-        dur = np.maximum(np.linalg.norm(dp, axis=1) / speed, np.linalg.norm(w, axis=1) / angular_speed)
-        # A quintic peaks at 1.875x the mean speed; stretch the segment so the peak is the nominal one.
-        seg_p0.append(a[:, :3, 3]), seg_dp.append(dp), seg_R0.append(a[:, :3, :3]), seg_w.append(w)
-        seg_T.append(np.maximum(1.875 * dur, dt))
-    seg_T = np.stack(seg_T, axis=1)  # (N, S)
-    seg_p0, seg_dp = np.stack(seg_p0, axis=1), np.stack(seg_dp, axis=1)
-    seg_R0, seg_w = np.stack(seg_R0, axis=1), np.stack(seg_w, axis=1)
-    seg_end = np.cumsum(seg_T, axis=1)
-    duration = seg_end[:, -1]
+    segs = _Segments.through(waypoints, speed, angular_speed, dt)
+    duration = segs.end[:, -1]
     steps = int(np.ceil((duration.max() + settle) / dt))
     t = np.arange(steps + 1) * dt
     lo, hi = arm.limits[:, 0], arm.limits[:, 1]
@@ -197,19 +237,7 @@ def resolved_rate(
         if len(a) == 0:
             q_rec[:, k:] = q[:, None]
             break
-        # Desired pose and twist at tk: find each trajectory's segment.
-        seg = np.minimum((tk >= seg_end[a]).sum(axis=1), seg_T.shape[1] - 1)
-        t0 = np.where(seg > 0, seg_end[a, np.maximum(seg - 1, 0)], 0.0)
-        Ts = seg_T[a, seg]
-        s, ds = _quintic((tk - t0) / Ts)
-        ds = np.where(tk - t0 < Ts, ds / Ts, 0.0)
-        p0, dp, R0, w = seg_p0[a, seg], seg_dp[a, seg], seg_R0[a, seg], seg_w[a, seg]
-        T_des = np.zeros((len(a), 4, 4))
-        T_des[:, :3, :3] = R0 @ _axis_angle_to_matrix(w * s[:, None])
-        T_des[:, :3, 3] = p0 + dp * s[:, None]
-        T_des[:, 3, 3] = 1.0
-        twist = np.concatenate([dp * ds[:, None], np.einsum("nij,nj->ni", R0, w) * ds[:, None]], axis=1)
-
+        T_des, twist = segs.at(tk, a)
         qa = q[a]
         frames = joint_frames(qa, arm)
         err = pose_error(T_des, frames[:, -1])
@@ -221,10 +249,8 @@ def resolved_rate(
         g = null_gain * limit_gradient(qa, arm.limits) if null_gain else None
         qdot, wm = dls_solve(J, twist + gain * err, null_gradient=g, w_threshold=manipulability_threshold)
         min_w[a] = np.minimum(min_w[a], wm)
-        scale_v = np.max(np.abs(qdot) / vmax, axis=1)
-        over = scale_v > 1.0
+        qdot, over = _within_velocity_limits(qdot, vmax)
         vel_limited[a[over]] = True
-        qdot[over] /= scale_v[over, None]
         q_next = qa + qdot * dt
         clamped = np.clip(q_next, lo, hi)
         hit_limit[a[np.any(clamped != q_next, axis=1)]] = True
@@ -232,16 +258,7 @@ def resolved_rate(
         q[a] = clamped
         q_rec[:, k + 1] = q
     final = pose_error(T_goal, joint_frames(q, arm)[:, -1])
-    return Trajectory(
-        t=t,
-        q=q_rec,
-        qdot=qd_rec,
-        duration=duration,
-        tracking_error=track,
-        final_position_error=np.linalg.norm(final[:, :3], axis=1),
-        final_rotation_error=np.linalg.norm(final[:, 3:], axis=1),
-        joint_limit=hit_limit,
-        velocity_limited=vel_limited,
-        singular=min_w < manipulability_threshold,
-        min_manipulability=min_w,
-    )
+    return Trajectory(t=t, q=q_rec, qdot=qd_rec, duration=duration, tracking_error=track,
+                      final_position_error=np.linalg.norm(final[:, :3], axis=1),
+                      final_rotation_error=np.linalg.norm(final[:, 3:], axis=1), joint_limit=hit_limit,
+                      velocity_limited=vel_limited, singular=min_w < manipulability_threshold, min_manipulability=min_w)

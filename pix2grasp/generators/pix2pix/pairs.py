@@ -83,22 +83,10 @@ def nearest_to_centre(corners: np.ndarray) -> int:
     return int(np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1)))
 
 
-def make_pairs(
-    dataset,
-    out,
-    *,
-    size: int = 256,
-    crop: str = "object",
-    crop_size: int = 300,
-    style: RectangleStyle = RectangleStyle(),
-    targets: str = "all",
-    split: str = "image",
-    val_fraction: float = 0.1,
-    test_fraction: float = 0.0,
-    seed: int = 0,
-    problems: Problems | None = None,
-    progress: bool = True,
-) -> dict:
+def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size: int = 300,
+               style: RectangleStyle = RectangleStyle(), targets: str = "all", split: str = "image",
+               val_fraction: float = 0.1, test_fraction: float = 0.0, seed: int = 0, problems: Problems | None = None,
+               progress: bool = True) -> dict:
     """Write Pix2Pix pairs for every positive rectangle of a dataset.
 
     Parameters
@@ -134,12 +122,10 @@ def make_pairs(
     """
     from ...datasets.progress import track
 
-    if targets not in ("all", "one"):
-        raise ValueError(f"targets must be 'all' or 'one', got {targets!r}")
-    if split not in ("image", "object"):
-        raise ValueError(f"split must be 'image' or 'object', got {split!r}")
-    if crop not in CROP_POLICIES:
-        raise ValueError(f"unknown crop policy {crop!r}; choose from {', '.join(CROP_POLICIES)}")
+    for name, value, allowed in (("targets", targets, ("all", "one")), ("split", split, ("image", "object")),
+                                 ("crop", crop, CROP_POLICIES)):
+        if value not in allowed:
+            raise ValueError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
     problems = problems if problems is not None else Problems()
     samples, _ = read_samples(dataset, problems)
     samples = [s for s in samples if len(s.positives)]
@@ -147,8 +133,7 @@ def make_pairs(
         raise InputError(dataset, "no positive rectangles to make pairs from")
     out = Path(out)
     if split == "object":
-        ids = [s.object_id or s.image_id for s in samples]
-        assign = object_wise_split(ids, val_fraction, test_fraction, seed)
+        assign = object_wise_split([s.object_id or s.image_id for s in samples], val_fraction, test_fraction, seed)
     else:
         assign = image_wise_split(len(samples), val_fraction, test_fraction, seed)
     rows = []
@@ -158,43 +143,44 @@ def make_pairs(
         except InputError as err:
             problems.add_error(err, kind="unreadable images")
             continue
-        box = crop_for(image, crop, crop_size, size, s.positives)
-        a = box.apply(image)
-        mask = box.apply(object_mask(image).astype(np.uint8) * 255)
-        chosen = range(len(s.positives)) if targets == "all" else [nearest_to_centre(s.positives)]
-        for k in chosen:
-            rect = box.to_crop(s.positives[k : k + 1])
-            b = draw_rectangles(a, rect, style)
-            name = f"{s.image_id}_{k}"
-            write_rgb(out / part / f"{name}.png", np.concatenate([a, b], axis=1))
-            write_rgb(out / "masks" / part / f"{name}.png", np.repeat(mask[..., None], 3, axis=2))
-            p = corners_to_params(rect)[0]
-            rows.append({
-                "pair": f"{part}/{name}.png", "split": part, "image_id": s.image_id, "image": s.image,
-                "object_id": s.object_id, "rect_index": k, "crop_x0": box.x0, "crop_y0": box.y0,
-                "crop_size": box.size, "size": size, "x": p[0], "y": p[1], "theta": p[2], "h": p[3], "w": p[4],
-                "corners": rect.reshape(-1).tolist(),
-                # every positive of the source image, source pixels: the ground truth for validation
-                "gt_corners": np.asarray(s.positives).reshape(-1).tolist(),
-                "category": s.extra.get("category"),
-            })
+        rows += _write_pairs(out, part, s, image, crop, crop_size, size, style, targets)
     if not rows:
         raise InputError(dataset, "no readable images to make pairs from")
-    table = pa.Table.from_pylist(rows)
-    root = str(Path(samples[0].root).resolve())
-    meta = {"root": root, "crop": crop, "crop_size": crop_size, "size": size, "style": style.to_dict(),
-            "targets": targets, "split": split, "seed": seed}
-    table = table.replace_schema_metadata({"pix2grasp_pairs": json.dumps(meta)})
+    meta = {"root": str(Path(samples[0].root).resolve()), "crop": crop, "crop_size": crop_size, "size": size,
+            "style": style.to_dict(), "targets": targets, "split": split, "seed": seed}
+    table = pa.Table.from_pylist(rows).replace_schema_metadata({"pix2grasp_pairs": json.dumps(meta)})
     write_table(out / "pairs.parquet", table, kind="pairs")
-    counts = {p: int(sum(r["split"] == p for r in rows)) for p in ("train", "val", "test")}
-    return {
-        "pairs": counts,
-        "images": len({r["image_id"] for r in rows}),
-        "median_h": float(np.median([r["h"] for r in rows])),
-        "median_w": float(np.median([r["w"] for r in rows])),
-        "manifest": str(out / "pairs.parquet"),
-        "skipped": problems.summary(),
-    }
+    return {"pairs": {p: int(sum(r["split"] == p for r in rows)) for p in ("train", "val", "test")},
+            "images": len({r["image_id"] for r in rows}), "median_h": float(np.median([r["h"] for r in rows])),
+            "median_w": float(np.median([r["w"] for r in rows])), "manifest": str(out / "pairs.parquet"),
+            "skipped": problems.summary()}
+
+
+def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_size: int, size: int,
+                 style: RectangleStyle, targets: str) -> list[dict]:
+    """The aligned A|B pairs and object masks of one image into ``out/part``; their manifest rows."""
+    box = crop_for(image, crop, crop_size, size, s.positives)
+    a = box.apply(image)
+    mask = box.apply(object_mask(image).astype(np.uint8) * 255)
+    chosen = range(len(s.positives)) if targets == "all" else [nearest_to_centre(s.positives)]
+    rows = []
+    for k in chosen:
+        rect = box.to_crop(s.positives[k : k + 1])
+        b = draw_rectangles(a, rect, style)
+        name = f"{s.image_id}_{k}"
+        write_rgb(out / part / f"{name}.png", np.concatenate([a, b], axis=1))
+        write_rgb(out / "masks" / part / f"{name}.png", np.repeat(mask[..., None], 3, axis=2))
+        p = corners_to_params(rect)[0]
+        rows.append({
+            "pair": f"{part}/{name}.png", "split": part, "image_id": s.image_id, "image": s.image,
+            "object_id": s.object_id, "rect_index": k, "crop_x0": box.x0, "crop_y0": box.y0,
+            "crop_size": box.size, "size": size, "x": p[0], "y": p[1], "theta": p[2], "h": p[3], "w": p[4],
+            "corners": rect.reshape(-1).tolist(),
+            # every positive of the source image, source pixels: the ground truth for validation
+            "gt_corners": np.asarray(s.positives).reshape(-1).tolist(),
+            "category": s.extra.get("category"),
+        })
+    return rows
 
 
 class PairData:

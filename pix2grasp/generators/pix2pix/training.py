@@ -179,6 +179,13 @@ class _Models:
         return cls(G, D, opt_g, opt_d, torch.optim.lr_scheduler.LambdaLR(opt_g, _lr_lambda(cfg)),
                    torch.optim.lr_scheduler.LambdaLR(opt_d, _lr_lambda(cfg)), scaler)
 
+    def distribute(self, dev: torch.device) -> None:
+        """Wrap G and D in DistributedDataParallel: gradients are averaged over the ranks."""
+        from torch.nn.parallel import DistributedDataParallel as DDP
+
+        ids = [dev.index] if dev.type == "cuda" else None
+        self.G, self.D = DDP(self.G, device_ids=ids), DDP(self.D, device_ids=ids)
+
     def plain(self) -> tuple[nn.Module, nn.Module]:
         """G and D without their DistributedDataParallel wrappers."""
         return getattr(self.G, "module", self.G), getattr(self.D, "module", self.D)
@@ -289,8 +296,12 @@ class _Checkpointer:
         with atomic_path(self.run / "config.json") as tmp:
             tmp.write_text(json.dumps(asdict(self.cfg), indent=2))
 
-    def save(self, step: int, m: _Models, metrics: dict) -> None:
-        """Write this step's checkpoint and ``latest.pt``; ``best.pt`` when its accuracy (or -L1) is the best."""
+    def save(self, step: int, m: _Models, metrics: dict, sheet: np.ndarray | None = None) -> None:
+        """Write this step's checkpoint, ``latest.pt``, the metrics row and the sample sheet;
+        ``best.pt`` when its accuracy (or -L1) is the best so far."""
+        if sheet is not None:
+            write_rgb(self.run / "samples" / f"step_{step:07d}.png", sheet)
+        _append_metrics(self.run / "metrics.parquet", metrics)
         key = metrics.get("accuracy", -metrics["val_l1"])
         state = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": step, "config": asdict(self.cfg),
                  **m.state(), "torch_rng": torch.get_rng_state(), "metrics": metrics, "best": self.best}
@@ -358,10 +369,7 @@ def train(
     if step == 0 and rank == 0:
         checkpoints.start()
     if world > 1:
-        from torch.nn.parallel import DistributedDataParallel as DDP
-
-        ids = [dev.index] if dev.type == "cuda" else None
-        models.G, models.D = DDP(models.G, device_ids=ids), DDP(models.D, device_ids=ids)
+        models.distribute(dev)
     target = min(step + (stop_after if stop_after is not None else cfg.steps - step), cfg.steps)
     bar = progress_bar(target - step, "train", "step", enabled=progress and rank == 0)
     t0, start_step, losses = time.perf_counter(), step, {}
@@ -377,11 +385,8 @@ def train(
         if step % cfg.save_every == 0 or step == cfg.steps:
             if rank == 0:
                 metrics, sheet = validate(models.plain()[0], val, cfg, dev, score_fn)
-                if sheet is not None:
-                    write_rgb(run / "samples" / f"step_{step:07d}.png", sheet)
-                metrics.update({"step": step, **losses, "seconds": time.perf_counter() - t0})
-                _append_metrics(run / "metrics.parquet", metrics)
-                checkpoints.save(step, models, metrics)
+                checkpoints.save(step, models, {**metrics, "step": step, **losses, "seconds": time.perf_counter() - t0},
+                                 sheet)
             if world > 1:
                 torch.distributed.barrier()
     bar.close()

@@ -431,8 +431,6 @@ def generate_scenes(
     ValueError
         Unknown camera or category, count below 1, or an unwritable folder, before any work.
     """
-    from ...datasets.progress import progress as progress_bar
-
     out = Path(out)
     cats = _check_args(out, count, camera, categories)
     i_shard, n_shard = shard
@@ -443,22 +441,7 @@ def generate_scenes(
     mine = list(range(count))[i_shard::n_shard]
     todo = [i for i in mine if not (out / ".meta" / f"{image_name(i)[1]}.json").is_file()]
     t0 = time.perf_counter()
-    if todo:
-        tasks = [(str(out), i, seed) for i in todo]
-        bar = progress_bar(len(todo), "scenes", "img", enabled=progress)
-        if workers <= 1:
-            _init_worker(config, seed)
-            for t in tasks:
-                _render_and_write(t)
-                bar.update()
-        else:
-            import multiprocessing as mp
-
-            ctx = mp.get_context("spawn")  # pybullet clients must not be forked
-            with ctx.Pool(workers, initializer=_init_worker, initargs=(config, seed)) as pool:
-                for _ in pool.imap_unordered(_render_and_write, tasks, chunksize=4):
-                    bar.update()
-        bar.close()
+    _render_all(out, todo, config, seed, workers, progress)
     seconds = time.perf_counter() - t0
     records = [json.loads((out / ".meta" / f"{image_name(i)[1]}.json").read_text()) for i in mine]
     summary = _write_tables(out, records, shard)
@@ -467,6 +450,29 @@ def generate_scenes(
     if preview:
         summary["preview"] = str(write_preview(out, records[:16], out / "preview.png"))
     return summary
+
+
+def _render_all(out: Path, todo: list[int], config: SceneConfig, seed: int, workers: int, progress: bool) -> None:
+    """Render and write images ``todo``, in this process or in ``workers`` processes."""
+    from ...datasets.progress import progress as progress_bar
+
+    if not todo:
+        return
+    tasks = [(str(out), i, seed) for i in todo]
+    bar = progress_bar(len(todo), "scenes", "img", enabled=progress)
+    if workers <= 1:
+        _init_worker(config, seed)
+        for t in tasks:
+            _render_and_write(t)
+            bar.update()
+    else:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")  # pybullet clients must not be forked
+        with ctx.Pool(workers, initializer=_init_worker, initargs=(config, seed)) as pool:
+            for _ in pool.imap_unordered(_render_and_write, tasks, chunksize=4):
+                bar.update()
+    bar.close()
 
 
 def _write_tables(out: Path, records: list[dict], shard: tuple[int, int]) -> dict:
