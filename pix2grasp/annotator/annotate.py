@@ -38,7 +38,7 @@ import pyarrow as pa
 
 from ..datasets.cornell import GraspSample, image_id_for_image, label_path_for_image, write_cornell_rectangles
 from ..datasets.files import write_text_atomic
-from ..datasets.geometry import angle_difference, corners_to_params, params_to_corners
+from ..datasets.geometry import H, THETA, W, X, Y, angle_difference, corners_to_params, params_to_corners
 from ..datasets.images import read_rgb, write_rgb
 from ..datasets.objects import object_mask, object_shape
 from ..datasets.problems import InputError, Problems
@@ -139,8 +139,8 @@ def cluster_candidates(params: np.ndarray, scores: np.ndarray, distance: float, 
         remaining = [j for j in remaining if j not in near]
         m = params[members]
         # angle mean modulo pi on the doubled circle
-        a = np.arctan2(np.sin(2 * m[:, 2]).mean(), np.cos(2 * m[:, 2]).mean()) / 2
-        mean = np.array([m[:, 0].mean(), m[:, 1].mean(), a, m[:, 3].mean(), m[:, 4].mean()])
+        a = np.arctan2(np.sin(2 * m[:, THETA]).mean(), np.cos(2 * m[:, THETA]).mean()) / 2
+        mean = np.array([m[:, X].mean(), m[:, Y].mean(), a, m[:, H].mean(), m[:, W].mean()])
         clusters.append((mean, len(members), float(scores[members].mean())))
     clusters.sort(key=lambda c: (-c[1], -c[2]))
     return clusters
@@ -184,7 +184,7 @@ def vote(params: np.ndarray, scores: np.ndarray):
 
     Candidates closer than half the median opening, and within 20 degrees, agree.
     """
-    return cluster_candidates(params, scores, 0.5 * float(np.median(params[:, 4])))
+    return cluster_candidates(params, scores, 0.5 * float(np.median(params[:, W])))
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..datasets.geometry import wrap_angle
+from ..datasets.geometry import H, THETA, W, wrap_angle
 from ..datasets.objects import ObjectShape
 
 __all__ = ["route", "translate_to_centroid", "refine", "geometric_grasp", "ROUTES"]
@@ -80,27 +80,27 @@ def refine(params, mode: str = "fixed", h: float | None = None, w: float | None 
     p = np.array(params, dtype=np.float64).reshape(-1, 5)
     if mode == "fixed":
         if h is not None:
-            p[:, 3] = h
+            p[:, H] = h
         if w is not None:
-            p[:, 4] = w
+            p[:, W] = w
         return p
     if mode != "measured":
         raise ValueError(f"refine mode must be 'fixed' or 'measured', got {mode!r}")
     if mask is None or not np.any(mask):
         return p
     if h is not None:
-        p[:, 3] = h
+        p[:, H] = h
     ys, xs = np.nonzero(mask)
     pts = np.column_stack([xs + 0.5, ys + 0.5])
     for k in range(len(p)):  # a few rectangles per image; each a vectorised projection
-        u = np.array([np.cos(p[k, 2]), np.sin(p[k, 2])])
+        u = np.array([np.cos(p[k, THETA]), np.sin(p[k, THETA])])
         v = np.array([-u[1], u[0]])
         rel = pts - p[k, :2]
-        band = np.abs(rel @ v) <= p[k, 3] / 2
+        band = np.abs(rel @ v) <= p[k, H] / 2
         if band.any():
             along = rel[band] @ u
             p[k, :2] += u * (along.max() + along.min()) / 2
-            p[k, 4] = along.max() - along.min() + 1 + 2 * clearance
+            p[k, W] = along.max() - along.min() + 1 + 2 * clearance
     return p
 
 

@@ -27,7 +27,15 @@ __all__ = [
     "affine",
     "polygon_area",
     "rectangle_iou",
+    "X",
+    "Y",
+    "THETA",
+    "H",
+    "W",
 ]
+
+#: Columns of a rectangle parameter array ``(N, 5)``: ``p[:, W]`` is the opening, ``p[:, H]`` the plate size.
+X, Y, THETA, H, W = range(5)
 
 
 def _as_corners(corners) -> np.ndarray:
