@@ -21,14 +21,21 @@ def _depth_ok(path: Path, shape) -> None:
     assert finite.size and 0.05 < np.median(finite) < 5.0, f"{path}: not metres (median {np.median(finite)})"
 
 
+def _found(root, pattern: str, labels: str, depth: str, rgb: str):
+    """(label, depth, image) paths as the peers derive them: glob, then swap the endings in turn."""
+    grasp_files = sorted(Path(root).glob(pattern))
+    assert grasp_files, f"{root}: no {pattern}"
+    for g in grasp_files:
+        d = Path(str(g).replace(labels, depth))
+        r = Path(str(d).replace(depth, rgb))
+        assert r.is_file() and d.is_file(), g
+        yield g, d, r
+
+
 def assert_cornell_tree(root) -> int:
     """Every label file the peers find has its image and depth; returns the number of images."""
-    grasp_files = sorted(Path(root).glob("*/pcd*cpos.txt"))
-    assert grasp_files, f"{root}: no */pcd*cpos.txt"
-    for g in grasp_files:
-        depth = Path(str(g).replace("cpos.txt", "d.tiff"))
-        rgb = Path(str(depth).replace("d.tiff", "r.png"))
-        assert rgb.is_file() and depth.is_file(), g
+    n = 0
+    for g, depth, rgb in _found(root, "*/pcd*cpos.txt", "cpos.txt", "d.tiff", "r.png"):
         assert Path(str(g).replace("cpos.txt", "cneg.txt")).is_file(), g
         with Image.open(rgb) as im:
             assert im.format == "PNG" and im.mode == "RGB"
@@ -36,20 +43,18 @@ def assert_cornell_tree(root) -> int:
         _depth_ok(depth, shape)
         lines = [ln.split() for ln in g.read_text().splitlines() if ln.strip()]
         assert lines and len(lines) % 4 == 0 and all(len(ln) == 2 for ln in lines)
-    return len(grasp_files)
+        n += 1
+    return n
 
 
 def assert_jacquard_tree(root) -> int:
     """Every grasp file the peers find has a 1024 x 1024 image and depth; returns the number of images."""
-    grasp_files = sorted(Path(root).glob("*/*_grasps.txt"))
-    assert grasp_files, f"{root}: no */*_grasps.txt"
-    for g in grasp_files:
-        depth = Path(str(g).replace("grasps.txt", "perfect_depth.tiff"))
-        rgb = Path(str(depth).replace("perfect_depth.tiff", "RGB.png"))
-        assert rgb.is_file() and depth.is_file(), g
+    n = 0
+    for g, depth, rgb in _found(root, "*/*_grasps.txt", "grasps.txt", "perfect_depth.tiff", "RGB.png"):
         with Image.open(rgb) as im:
             assert im.size == (1024, 1024) and im.mode == "RGB", (rgb, im.size)
         _depth_ok(depth, (1024, 1024))
         for line in g.read_text().splitlines():
             assert len([float(v) for v in line.split(";")]) == 5
-    return len(grasp_files)
+        n += 1
+    return n
