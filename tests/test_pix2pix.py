@@ -1,5 +1,6 @@
 import os
 import socket
+from dataclasses import replace
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -175,3 +176,26 @@ def test_two_process_ddp_on_cpu(tiny_pairs, tmp_path):
     state = load_checkpoint(run / "latest.pt")
     assert state["step"] == 4
     assert all(torch.isfinite(w).all() for w in state["generator"].values() if w.is_floating_point())
+
+
+def test_init_takes_the_weights_and_starts_a_new_schedule(tiny_pairs, tmp_path):
+    from pix2grasp.generators.pix2pix.training import _Models
+
+    first = train(tiny_pairs, tmp_path / "a", _cfg(), device="cpu", progress=False)
+    assert first["step"] == 6
+    state = load_checkpoint(tmp_path / "a" / "latest.pt")
+    cfg = TrainConfig.from_dict(state["config"])
+    fresh = _Models.build(cfg, torch.device("cpu"))
+    fresh.initialise_from(tmp_path / "a" / "latest.pt", torch.device("cpu"))
+    for k, v in fresh.G.state_dict().items():
+        assert torch.equal(v, state["generator"][k]), k
+    assert fresh.opt_g.state_dict()["state"] == {} and fresh.sched_g.last_epoch == 0  # new optimiser and schedule
+    # Fine-tuning through train(): counts its own steps from 0 and records where it started.
+    tuned = train(tiny_pairs, tmp_path / "b", _cfg(steps=3, save_every=3, init=str(tmp_path / "a" / "latest.pt")),
+                  device="cpu", progress=False)
+    assert tuned["step"] == 3
+    again = load_checkpoint(tmp_path / "b" / "latest.pt")
+    assert again["config"]["init"].endswith("latest.pt") and again["sched_g"]["last_epoch"] == 3
+    with pytest.raises(InputError, match="does not fit"):
+        _Models.build(replace(cfg, ngf=8), torch.device("cpu")).initialise_from(tmp_path / "a" / "latest.pt",
+                                                                                 torch.device("cpu"))

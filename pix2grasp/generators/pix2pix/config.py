@@ -74,6 +74,8 @@ class TrainConfig:
     rotate: bool = _opt(False, "Random quarter turns on top of the flip (all eight views of the crop in training).")
     val_views: int = _opt(8, "Views of each validation crop that vote, as annotate --views (1-8).")
     seed: int = _opt(0, "Seed of the weights, batches and augmentation.")
+    init: str = _opt("", "Start from this checkpoint's weights (G, and D where it fits) with a new optimiser and "
+                         "schedule: fine-tuning, e.g. on real pairs after synthetic pre-training.")
     amp: bool = _opt(False, "Mixed precision on CUDA.")
     val_images: int = _opt(64, "Validation images scored at each save.")
     crop: str = _opt("object", "Crop policy (from the pairs).")

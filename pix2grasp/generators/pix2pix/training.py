@@ -179,6 +179,27 @@ class _Models:
         return cls(G, D, opt_g, opt_d, torch.optim.lr_scheduler.LambdaLR(opt_g, _lr_lambda(cfg)),
                    torch.optim.lr_scheduler.LambdaLR(opt_d, _lr_lambda(cfg)), scaler)
 
+    def initialise_from(self, path, dev: torch.device) -> None:
+        """Take the weights of another run's checkpoint; the optimisers and schedules stay new.
+
+        The generator must have the same architecture (size, ngf, head, input channels); the
+        discriminator's weights are taken when they fit (same patch and ndf) and left new otherwise.
+
+        Raises
+        ------
+        InputError
+            Not a checkpoint, or a generator of another shape.
+        """
+        state = load_checkpoint(path, map_location=dev)
+        try:
+            self.G.load_state_dict(state["generator"])
+        except RuntimeError as err:
+            raise InputError(path, f"its generator does not fit this config ({str(err).splitlines()[0]})") from None
+        try:
+            self.D.load_state_dict(state["discriminator"])
+        except RuntimeError:
+            pass  # another discriminator (patch, ndf): a new one learns against the loaded generator
+
     def distribute(self, dev: torch.device) -> None:
         """Wrap G and D in DistributedDataParallel: gradients are averaged over the ranks."""
         from torch.nn.parallel import DistributedDataParallel as DDP
@@ -366,6 +387,8 @@ def train(
     models = _Models.build(cfg, dev)
     checkpoints = _Checkpointer(run, cfg)
     step = checkpoints.resume(models, dev) if resume else 0
+    if step == 0 and cfg.init:
+        models.initialise_from(cfg.init, dev)
     if step == 0 and rank == 0:
         checkpoints.start()
     if world > 1:
