@@ -277,6 +277,33 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
 
 @main.command()
 @click.argument("checkpoint", type=click.Path())
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of lines.")
+@_library_call
+def info(checkpoint, as_json):
+    """Say what CHECKPOINT is: its digest, step, recipe, crop and training medians, validation, and start."""
+    from .generators.pix2pix.training import checkpoint_info
+
+    s = checkpoint_info(checkpoint)
+    if as_json:
+        click.echo(json.dumps(s, default=str))
+        return
+    c = s["config"]
+    click.echo(f"{s['path']}: step {s['step']}, {s['parameters']:,} generator parameters, {s['megabytes']:.1f} MB")
+    click.echo(f"sha256 {s['sha256']}")
+    click.echo(f"recipe: head {c['head']}, mask channel {c['mask_channel']}, edge weight {c['edge_weight']}, "
+               f"best-of {c['best_of']}, L1 x {c['lambda_l1']}, ngf {c['ngf']}, ndf {c['ndf']}, patch {c['patch']}")
+    click.echo(f"input: {c['size']} px from {c['crop']} crops of {c['crop_size']} px; medians h {c['median_h']:.1f}, "
+               f"w {c['median_w']:.1f} px" + (f"; started from {c['init']}" if c.get("init") else ""))
+    m = s["metrics"]
+    if m:
+        click.echo("validation at this step: " + ", ".join(f"{k} {m[k]:.4g}" for k in
+                                                           ("accuracy", "baseline_accuracy", "val_l1") if k in m))
+    if s["best"]:
+        click.echo(f"the run's best step: {s['best']['step']}")
+
+
+@main.command()
+@click.argument("checkpoint", type=click.Path())
 @click.argument("images", type=click.Path())
 @click.argument("out", type=click.Path())
 @click.option("--batch-size", default=8, show_default=True, help="Images per generator call.")

@@ -69,3 +69,15 @@ def test_annotate_calibrate_and_check_commands(pipeline, tmp_path):
     out = _ok(["check", tmp_path / "ann" / "annotations.parquet", tmp_path / "check", "--calibration",
                tmp_path / "calib.json"])
     assert "4 labels on 4 images" in out and (tmp_path / "check" / "report.html").is_file()
+
+
+def test_info_says_what_a_checkpoint_is(pipeline):
+    import hashlib
+
+    best = pipeline / "run" / "best.pt"
+    out = _ok(["info", best])
+    assert "step 2" in out and "head layer" in out and hashlib.sha256(best.read_bytes()).hexdigest() in out
+    s = json.loads(_ok(["info", best, "--json"]).splitlines()[0])
+    assert s["config"]["lambda_l1"] == 1000.0 and s["parameters"] > 0
+    r = CliRunner().invoke(main, ["info", str(pipeline / "pairs" / "pairs.parquet")])
+    assert r.exit_code == 1 and "not a readable checkpoint" in r.output

@@ -104,6 +104,32 @@ def load_checkpoint(path, map_location="cpu") -> dict:
     return state
 
 
+def checkpoint_info(path) -> dict:
+    """What a checkpoint is and where it came from, for ``pix2grasp info``.
+
+    Returns
+    -------
+    info : dict
+        ``path``, ``sha256`` (of the file), ``megabytes``, ``step``, ``parameters`` (generator),
+        ``config`` (the run's :class:`TrainConfig` as a dict: recipe, size, crop, style, medians,
+        ``init``), ``metrics`` (its validation at that step) and ``best`` (the run's best step).
+
+    Examples
+    --------
+    >>> checkpoint_info("run/best.pt")["config"]["head"]  # doctest: +SKIP
+    'layer'
+    """
+    import hashlib
+
+    path = Path(path)
+    state = load_checkpoint(path)
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    n_params = int(sum(v.numel() for v in state["generator"].values() if torch.is_floating_point(v)))
+    return {"path": str(path), "sha256": digest, "megabytes": path.stat().st_size / 1e6, "step": int(state["step"]),
+            "parameters": n_params, "config": state["config"], "metrics": state.get("metrics", {}),
+            "best": state.get("best")}
+
+
 def build_models(cfg: TrainConfig, device):
     style = RectangleStyle.from_dict(cfg.style)
     in_nc = 4 if cfg.mask_channel else 3
