@@ -42,7 +42,7 @@ from ..datasets.geometry import H, THETA, W, X, Y, angle_difference, corners_to_
 from ..datasets.images import read_rgb, write_rgb
 from ..datasets.objects import object_mask, object_shape
 from ..datasets.problems import InputError, Problems
-from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, write_table
+from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_shard, write_table
 from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entry
 from .extraction import extract_pose
 from .routing import ROUTES, geometric_grasp, refine, route, translate_to_centroid
@@ -340,14 +340,11 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     if samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
     problems = problems if problems is not None else Problems()
-    i_shard, n_shard = shard
-    if not (0 <= i_shard < n_shard):
-        raise ValueError(f"shard must be I/N with 0 <= I < N, got {i_shard}/{n_shard}")
     out = Path(out)
     every = list_images(images)
     # Names in the output tree are fixed by the whole list, so every shard and every rerun agrees on them.
     names = dict(zip(every, cornell_ids([image_id_for_image(f.name) for f in every])))
-    files = every[i_shard::n_shard]
+    files = take_shard(every, shard)
     model = Pix2PixModel(checkpoint, device)
     cfg = model.config
     done_dir = out / ".done"
@@ -408,13 +405,14 @@ def _done_rows(out: Path, cornell_ids_) -> list[dict]:
 def _summarise(out: Path, every_id, shard_ids, problems, resumed: int, seconds: float, overlays: bool, root: Path,
                table: Path) -> dict:
     """Counts over every finished image in ``out`` (all shards); the table part of this shard's images."""
-    mine = _done_rows(out, shard_ids)
+    rows = _done_rows(out, every_id)
+    shard_set = set(shard_ids)
+    mine = [r for r in rows if r["image_id"] in shard_set]
     if mine:
         # The tree in OUT is the table's root, so that `check` and `evaluate` find images and depth there.
         t = pa.Table.from_pylist(mine).replace_schema_metadata({"root": str(out.resolve()),
                                                                 "source_root": str(root.resolve())})
         write_table(table, t, kind="annotations")
-    rows = _done_rows(out, every_id)
     statuses, routes = {}, {}
     for r in rows:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1

@@ -54,6 +54,7 @@ __all__ = [
     "write_table",
     "read_table",
     "part_path",
+    "take_shard",
     "merge_tables",
 ]
 
@@ -183,6 +184,25 @@ def write_table(path, table: pa.Table, kind: str = "rectangles") -> Path:
     with atomic_path(path) as tmp:
         pq.write_table(table.replace_schema_metadata(meta), tmp)
     return path
+
+
+def take_shard(items, shard: tuple[int, int]) -> list:
+    """Shard ``i`` of ``n``'s share of a list: items ``i, i + n, i + 2n, ...``.
+
+    Raises
+    ------
+    ValueError
+        Not ``0 <= i < n``.
+
+    Examples
+    --------
+    >>> take_shard(list(range(7)), (1, 3))
+    [1, 4]
+    """
+    i, n = shard
+    if not (0 <= i < n):
+        raise ValueError(f"shard must be I/N with 0 <= I < N, got {i}/{n}")
+    return list(items)[i::n]
 
 
 def part_path(base, shard: tuple[int, int]) -> Path:

@@ -32,7 +32,7 @@ from ...datasets.cameras import CAMERAS, LABEL_LEVEL, WORKSPACE, CameraSetup, ca
 from ...datasets.cornell import GraspSample, write_cornell_sample, write_object_ids
 from ...datasets.files import write_text_atomic
 from ...datasets.images import read_rgb, write_depth, write_rgb
-from ...datasets.tables import part_path, samples_to_table, write_table
+from ...datasets.tables import part_path, samples_to_table, take_shard, write_table
 from ...datasets.trees import cornell_image_path
 from ...datasets.gripper import BAXTER_GRIPPER, Gripper
 from .grasps import grasps_from_mask
@@ -433,12 +433,9 @@ def generate_scenes(
     """
     out = Path(out)
     cats = _check_args(out, count, camera, categories)
-    i_shard, n_shard = shard
-    if not (0 <= i_shard < n_shard):
-        raise ValueError(f"shard must be I/N with 0 <= I < N, got {i_shard}/{n_shard}")
+    mine = take_shard(range(count), shard)
     config = SceneConfig(camera=camera, categories=cats, gripper=gripper)
     camera_setup(camera).to_json(out / "camera.json")
-    mine = list(range(count))[i_shard::n_shard]
     todo = [i for i in mine if not (out / ".meta" / f"{image_name(i)[1]}.json").is_file()]
     t0 = time.perf_counter()
     _render_all(out, todo, config, seed, workers, progress)
