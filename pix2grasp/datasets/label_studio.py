@@ -257,9 +257,13 @@ def _annotation(task: dict) -> dict | None:
     return done[-1] if done else None
 
 
-def _same_params(p: np.ndarray, candidate: dict, atol: float = 1e-6) -> bool:
-    """Whether rectangle ``p`` (5,) is the candidate: centre and sizes within ``atol`` px, angle (mod pi) too."""
-    q = np.array([candidate[k] for k in ("x", "y", "theta", "h", "w")])
+def _candidate_params(candidate: dict) -> np.ndarray:
+    """A task's stored candidate as ``x, y, theta, h, w`` (5,)."""
+    return np.array([candidate[k] for k in ("x", "y", "theta", "h", "w")])
+
+
+def _same_params(p: np.ndarray, q: np.ndarray, atol: float = 1e-6) -> bool:
+    """Whether rectangles ``p`` and ``q`` (5,) agree: centre and sizes within ``atol`` px, angle (mod pi) too."""
     return bool(np.abs(p[[0, 1, 3, 4]] - q[[0, 1, 3, 4]]).max() < atol and angle_difference(p[2], q[2]) < atol)
 
 
@@ -279,22 +283,22 @@ def _review_task(task: dict, annotation: dict, width: int, height: int) -> list[
             cand = candidates.get(r.get("id"))
             if cand is None:
                 # An editor that gave a kept suggestion a new id: the same geometry still names it.
-                cand = next((q for cid, q in candidates.items() if cid not in seen and _same_params(p, q)), None)
+                cand = next((q for cid, q in candidates.items() if cid not in seen and _same_params(p, _candidate_params(q))), None)
                 r = {**r, "id": cand["id"]} if cand is not None else r
             if cand is None:
                 out.append(ReviewedRectangle(c, positive, "added", None, None, None))
                 continue
             seen.add(r["id"])
-            q = np.array([cand[k] for k in ("x", "y", "theta", "h", "w")])
+            q = _candidate_params(cand)
             shift = float(np.hypot(*(p[:2] - q[:2])))
             turn = float(np.degrees(angle_difference(p[2], q[2])))
-            review = "rejected" if not positive else ("accepted" if _same_params(p, cand) else "edited")
+            review = "rejected" if not positive else ("accepted" if _same_params(p, q) else "edited")
             if review == "accepted":
                 c = params_to_corners(q)[0]  # the candidate itself, to the last bit
             out.append(ReviewedRectangle(c, positive, review, int(cand["rect_index"]), shift, turn))
     for cid, cand in candidates.items():
         if cid not in seen:
-            q = np.array([cand[k] for k in ("x", "y", "theta", "h", "w")])
+            q = _candidate_params(cand)
             out.append(ReviewedRectangle(params_to_corners(q)[0], False, "rejected", int(cand["rect_index"]), None, None))
     return out
 
