@@ -4,9 +4,12 @@ Needed both to place crops (``generators.pix2pix.pairs``) and to find centroids 
 route grasps (``annotator``), so it lives here, below both.
 
 The mask: the table colour is the median of the middle of the view (Cornell's
-white table, pix2grasp's synthetic table), each pixel's colour distance to
-it (in Lab) is binarised with Otsu's threshold, cleaned with a small opening
-and closing, and split into connected components. The component chosen is
+white table, pix2grasp's synthetic table); each pixel's colour distance to
+it (in Lab, lightness weighted by :data:`LIGHTNESS_WEIGHT` so that shadows
+stay table) is binarised with Otsu's threshold over the middle of the view,
+grown by hysteresis down to :data:`GROW_FRACTION` of that threshold (the
+light half of a two-tone object), cleaned with a small opening and closing,
+and split into connected components. The component chosen is
 the one containing a given point (a grasp's centre), else the nearest one
 to it, else the best by size and nearness to the image centre; components
 touching the border (table edges, clutter) are a last resort.
@@ -22,22 +25,36 @@ import numpy as np
 __all__ = ["ObjectShape", "object_mask", "object_shape", "centroid"]
 
 
+#: Weight of the lightness difference in the colour distance: shadows change lightness, not hue.
+LIGHTNESS_WEIGHT = 0.3
+#: Hysteresis: pixels above this share of Otsu's threshold join a component that crosses it.
+GROW_FRACTION = 0.6
+
+
 def _foreground(image: np.ndarray) -> np.ndarray:
-    lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB)
+    lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB).astype(np.float32)
     h, w = lab.shape[:2]
-    # The table dominates the middle of the view (the object is small), not its border (floor, walls);
-    # every third pixel is plenty for its median.
-    centre = lab[h // 5 : h - h // 5 : 3, w // 5 : w - w // 5 : 3].reshape(-1, 3)
-    table = np.median(centre, axis=0).astype(np.float32)
-    diff = lab.astype(np.float32) - table
-    dist = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
-    dist8 = np.clip(dist * (255.0 / max(dist.max(), 1e-6)), 0, 255).astype(np.uint8)
-    thr, fg = cv2.threshold(cv2.GaussianBlur(dist8, (5, 5), 0), 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    # The table dominates the middle of the view (the object is small), not its border (floor, walls):
+    # the table colour and the threshold come from the middle, so a dark floor cannot set them.
+    middle = (slice(h // 5, h - h // 5), slice(w // 5, w - w // 5))
+    diff = lab - np.median(lab[middle][::3, ::3].reshape(-1, 3), axis=0)
+    diff[..., 0] *= LIGHTNESS_WEIGHT
+    dist = cv2.GaussianBlur(np.sqrt(np.einsum("ijk,ijk->ij", diff, diff)), (5, 5), 0)
+    top = max(float(dist[middle].max()), 1e-6)
+    thr, _ = cv2.threshold(np.clip(dist[middle] * (255.0 / top), 0, 255).astype(np.uint8), 0, 1,
+                           cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    thr *= top / 255.0
     # A near-uniform image (no object) gives a meaningless Otsu split: demand real contrast.
-    if thr * max(dist.max(), 1e-6) / 255.0 < 6.0:
+    if thr < 6.0:
         return np.zeros((h, w), np.uint8)
-    k = np.ones((3, 3), np.uint8)
-    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, k)
+    # Otsu splits a two-tone object (a printed box, a dark rim on a light body) inside itself; the
+    # weaker half joins where it touches the stronger.
+    n, parts = cv2.connectedComponents((dist > max(GROW_FRACTION * thr, 6.0)).astype(np.uint8), connectivity=8)
+    keep = np.zeros(n, bool)
+    keep[parts[dist > thr]] = True
+    keep[0] = False
+    fg = keep[parts].astype(np.uint8)
+    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     return cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
 
 
