@@ -56,18 +56,21 @@ def test_training_turns_keep_image_mask_and_rectangles_together():
     data.A[0, 10:22, 36:56] = (160, 40, 40)  # the object, off centre so that every turn moves it
     data.mask = np.zeros((1, s, s), np.uint8)
     data.mask[0, 10:22, 36:56] = 255
+    data.depth = np.full((1, s, s), 128, np.uint8)
+    data.depth[0, 10:22, 36:56] = 200  # the object stands above the table
     data.corners = params_to_corners(np.array([[46.0, 16.0, 0.0, 8.0, 30.0]]))
     data.positives = [data.corners.copy()]
     turns = set()
     for seed in range(12):
         rng = np.random.default_rng(seed)
         batch = data.batch([0], rng, RectangleStyle(), jitter=0.0, flip=True, mask_channel=True,
-                           alternatives=2, rotate=True, regions=True)
+                           alternatives=2, rotate=True, regions=True, depth_channel=True)
         a, b = batch["a"], batch["targets"][:, 0]
         assert batch["targets"].shape == (1, 2, s, s, 3) and batch["regions"].shape == (1, 2, s, s, 1)
         rgb = a[0, ..., :3].astype(float)
         mask = a[0, ..., 3] > 127
         assert np.array_equal(mask, rgb[..., 1] < 100)  # the mask turned with the image
+        assert np.array_equal(a[0, ..., 4] > 160, mask)  # and the depth with both
         drawn = np.abs(b[0].astype(int) - a[0, ..., :3].astype(int)).max(-1) > 6
         ys, xs = np.nonzero(drawn)
         oy, ox = np.nonzero(mask)

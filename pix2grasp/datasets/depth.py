@@ -17,15 +17,24 @@ simply ``<stem>.tiff`` / ``<stem>.png``, flat or mirroring the images'
 subfolders. Depth is read as float32 metres by
 :func:`pix2grasp.datasets.images.read_depth` (integer images are taken as
 millimetres).
+
+:func:`depth_channel` turns an image's depth into the generator's depth
+input for one crop, normalised per crop as GG-CNN and GR-ConvNet do (the
+crop's mean removed), as uint8 so that it travels with the other channels.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from .cornell import image_id_for_image
 
-__all__ = ["depth_names", "find_depth"]
+__all__ = ["DEPTH_RANGE", "depth_channel", "depth_names", "find_depth"]
+
+#: Half-range of the depth channel, m: heights within this of the crop's mean depth span 0..255.
+DEPTH_RANGE = 0.15
 
 
 def depth_names(image_name) -> list[str]:
@@ -82,3 +91,46 @@ def find_depth(image_path, depth_dir=None, image_rel=None, recorded=None) -> Pat
     candidates += [image_path.with_name(n) for n in names]
     # A depth folder's <stem>.png must not be the image itself.
     return next((c for c in candidates if c.is_file() and c.resolve() != image_path.resolve()), None)
+
+
+def depth_channel(depth, crop) -> np.ndarray:
+    """The depth input channel of one crop: height above the crop's mean depth, as uint8.
+
+    Parameters
+    ----------
+    depth : ndarray, shape (H, W), float or None
+        Depth of the whole image, metres; 0 or NaN where the sensor saw nothing.
+        None (no depth) gives a flat channel.
+    crop : SquareCrop
+        The crop of the RGB input.
+
+    Returns
+    -------
+    channel : ndarray, shape (S, S), uint8
+        ``128 + 127 * (mean - depth) / DEPTH_RANGE``, clipped: 128 is the crop's
+        mean depth, 255 is ``DEPTH_RANGE`` closer to the camera (an object's top).
+        Missing pixels take the image's median depth before cropping.
+
+    References
+    ----------
+    The paper's future work (depth as an input); the per-crop, mean-removed
+    normalisation of GG-CNN (Morrison et al., 2018) and GR-ConvNet.
+
+    Examples
+    --------
+    >>> from pix2grasp.datasets.crop import SquareCrop
+    >>> d = np.full((100, 100), 0.5, np.float32); d[40:60, 40:60] = 0.45
+    >>> c = depth_channel(d, SquareCrop.centred((50, 50), 40, 40))
+    >>> int(c[20, 20]) > 128 > int(c[2, 2])
+    True
+    """
+    if depth is None:
+        return np.full((crop.out, crop.out), 128, np.uint8)
+    d = np.asarray(depth, np.float32)
+    seen = np.isfinite(d) & (d > 0)
+    if not seen.any():
+        return np.full((crop.out, crop.out), 128, np.uint8)
+    d = np.where(seen, d, np.median(d[seen])).astype(np.float32)
+    window = crop.apply(d)
+    height = (window.mean() - window) / DEPTH_RANGE
+    return np.clip(np.rint(128 + 127 * height), 0, 255).astype(np.uint8)

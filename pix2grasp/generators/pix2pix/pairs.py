@@ -5,8 +5,10 @@ rectangle drawn (the colours of :mod:`pix2grasp.datasets.drawing`) after croppin
 ``OUT/train``, ``OUT/val`` (and ``OUT/test``) hold ``A|B`` side by side,
 readable by the reference pytorch-CycleGAN-and-pix2pix code unchanged;
 ``OUT/pairs.parquet`` maps each pair to its source image, rectangle and crop
-box, and ``OUT/masks/`` holds the object mask of every A (an optional extra
-input channel).
+box, ``OUT/masks/`` holds the object mask of every A and ``OUT/depth/`` the
+depth channel of every A whose image has depth
+(:func:`~pix2grasp.datasets.depth.depth_channel`); both are optional extra
+input channels.
 
 Crop policies:
 
@@ -29,9 +31,10 @@ import pyarrow.parquet as pq
 
 from ...datasets.convert import read_samples
 from ...datasets.crop import SquareCrop
+from ...datasets.depth import depth_channel, find_depth
 from ...datasets.drawing import RectangleStyle, draw_rectangles, fill_rectangles
 from ...datasets.geometry import affine, corners_to_params
-from ...datasets.images import read_rgb, write_rgb
+from ...datasets.images import read_depth, read_rgb, write_rgb
 from ...datasets.objects import centroid, object_mask
 from ...datasets.problems import InputError, Problems
 from ...datasets.splits import image_wise_split, object_wise_split
@@ -162,6 +165,8 @@ def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_siz
     box = crop_for(image, crop, crop_size, size, s.positives)
     a = box.apply(image)
     mask = box.apply(object_mask(image).astype(np.uint8) * 255)
+    depth_file = find_depth(s.image_path, recorded=s.root / s.depth if s.depth else None)
+    depth = depth_channel(read_depth(depth_file), box) if depth_file else None
     chosen = range(len(s.positives)) if targets == "all" else [nearest_to_centre(s.positives)]
     rows = []
     for k in chosen:
@@ -170,6 +175,8 @@ def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_siz
         name = f"{s.image_id}_{k}"
         write_rgb(out / part / f"{name}.png", np.concatenate([a, b], axis=1))
         write_rgb(out / "masks" / part / f"{name}.png", np.repeat(mask[..., None], 3, axis=2))
+        if depth is not None:
+            write_rgb(out / "depth" / part / f"{name}.png", np.repeat(depth[..., None], 3, axis=2))
         p = corners_to_params(rect)[0]
         rows.append({
             "pair": f"{part}/{name}.png", "split": part, "image_id": s.image_id, "image": s.image,
@@ -209,10 +216,14 @@ class PairData:
         self.size = size
         self.A = np.zeros((n, size, size, 3), np.uint8)
         self.mask = np.zeros((n, size, size), np.uint8)
+        # 128 is the depth channel's "no depth" (flat at the crop's mean).
+        self.depth = np.full((n, size, size), 128, np.uint8)
         for i, r in enumerate(rows):
             ab = read_rgb(self.root / r["pair"])
             self.A[i] = ab[:, :size]
             self.mask[i] = read_rgb(self.root / "masks" / r["pair"])[..., 0]
+            if (self.root / "depth" / r["pair"]).is_file():
+                self.depth[i] = read_rgb(self.root / "depth" / r["pair"])[..., 0]
         self.corners = np.array([r["corners"] for r in rows], dtype=np.float64).reshape(n, 4, 2)
         # Every positive of each pair's image, in crop pixels: the targets of the best-of loss.
         self.positives = []
@@ -225,13 +236,15 @@ class PairData:
         return len(self.rows)
 
     def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
-              mask_channel: bool, alternatives: int = 0, rotate: bool = False, regions: bool = False) -> dict:
+              mask_channel: bool, alternatives: int = 0, rotate: bool = False, regions: bool = False,
+              depth_channel: bool = False) -> dict:
         """Augmented pixels: jitter-crop, flip (and turn) A and the rectangles, then draw the targets.
 
         Returns
         -------
         batch : dict of ndarray
-            ``a`` (N, S, S, C) uint8, A with the mask as a fourth channel when asked;
+            ``a`` (N, S, S, C) uint8, A with the mask and then the depth as further
+            channels when asked;
             ``targets`` (N, K, S, S, 3) uint8, A with each of K = max(``alternatives``, 1)
             positives of the pair's image (the pair's own first, repeated to fill:
             ``targets[:, 0]`` is B), for the best-of L1 loss; with ``regions``,
@@ -243,29 +256,31 @@ class PairData:
         load = int(round(s * (1 + jitter)))
         out = {"a": [], "targets": [], "regions": []}
         for i in index:
-            a, m = self.A[i], self.mask[i]
+            a, m, d = self.A[i], self.mask[i], self.depth[i]
             # The pair's rectangle first, then the alternatives: one stack, moved together.
             rects = np.concatenate([self.corners[i : i + 1], self.positives[i][:alternatives]])
             if load > s:
                 a = cv2.resize(a, (load, load), interpolation=cv2.INTER_LINEAR)
                 m = cv2.resize(m, (load, load), interpolation=cv2.INTER_NEAREST)
+                d = cv2.resize(d, (load, load), interpolation=cv2.INTER_LINEAR)
                 ox, oy = (int(v) for v in rng.integers(0, load - s + 1, 2))
-                a, m = a[oy : oy + s, ox : ox + s], m[oy : oy + s, ox : ox + s]
+                a, m, d = a[oy : oy + s, ox : ox + s], m[oy : oy + s, ox : ox + s], d[oy : oy + s, ox : ox + s]
                 f = load / s
                 rects = affine(rects, [[f, 0, -ox], [0, f, -oy]])
             if flip and rng.random() < 0.5:
-                a, m = a[:, ::-1], m[:, ::-1]
+                a, m, d = a[:, ::-1], m[:, ::-1], d[:, ::-1]
                 rects = affine(rects, [[-1, 0, s], [0, 1, 0]])
             if rotate:
                 q = int(rng.integers(0, 4))
-                a, m = view_image(a, q), view_image(m[..., None], q)[..., 0]
+                a, m, d = view_image(a, q), view_image(m[..., None], q)[..., 0], view_image(d[..., None], q)[..., 0]
                 rects = affine(rects, view_matrix(q, s))
             rects = (list(rects[:1]) + list(rects[1:]) * k)[:k]
             out["targets"].append(np.stack([draw_rectangles(a, r[None], style) for r in rects]))
             if regions:
                 out["regions"].append(np.stack([fill_rectangles((s, s), r[None])[..., None] for r in rects]))
-            if mask_channel:
-                a = np.concatenate([a, m[..., None]], axis=2)
+            extra = ([m] if mask_channel else []) + ([d] if depth_channel else [])
+            if extra:
+                a = np.concatenate([a, np.stack(extra, axis=2)], axis=2)
             out["a"].append(np.ascontiguousarray(a))
         batch = {"a": np.stack(out["a"]), "targets": np.stack(out["targets"])}
         if regions:
@@ -279,9 +294,7 @@ class PairData:
             firsts.setdefault(r["image_id"], i)
         return np.array(sorted(firsts.values()), dtype=int)
 
-    def inputs(self, index, mask_channel: bool) -> np.ndarray:
-        """Un-augmented A (with the mask channel when asked), (N, S, S, C) uint8."""
-        a = self.A[index]
-        if mask_channel:
-            a = np.concatenate([a, self.mask[index][..., None]], axis=3)
-        return a
+    def inputs(self, index, mask_channel: bool, depth_channel: bool = False) -> np.ndarray:
+        """Un-augmented A (with the mask, then the depth channel, when asked), (N, S, S, C) uint8."""
+        extra = ([self.mask[index]] if mask_channel else []) + ([self.depth[index]] if depth_channel else [])
+        return np.concatenate([self.A[index], np.stack(extra, axis=3)], axis=3) if extra else self.A[index]
