@@ -122,3 +122,22 @@ def test_bad_arguments_fail_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="at least 1"):
         generate_scenes(tmp_path, 0, progress=False)
     assert not (tmp_path / "camera.json").exists()
+
+
+def test_the_photo_look_changes_the_pixels_only(tmp_path):
+    from pix2grasp.datasets.images import read_depth, read_rgb
+    from pix2grasp.datasets.objects import object_mask
+
+    generate_scenes(tmp_path / "plain", 3, seed=5, progress=False)
+    generate_scenes(tmp_path / "photo", 3, seed=5, look="photo", progress=False)
+    plain, photo = list(CornellDataset(tmp_path / "plain")), list(CornellDataset(tmp_path / "photo"))
+    for a, b in zip(plain, photo):
+        assert np.array_equal(a.positives, b.positives) and np.array_equal(a.negatives, b.negatives)
+        assert np.array_equal(read_depth(a.root / a.depth), read_depth(b.root / b.depth))
+        ra, rb = read_rgb(a.image_path), read_rgb(b.image_path)
+        assert np.abs(ra.astype(int) - rb.astype(int)).mean() > 3
+        truth = cv2.imread(str(b.image_path).replace("r.png", "mask.png"), cv2.IMREAD_GRAYSCALE) > 0
+        found = object_mask(rb)
+        assert (found & truth).sum() / (found | truth).sum() > 0.5  # the object still stands out
+    with pytest.raises(ValueError, match="look"):
+        generate_scenes(tmp_path / "x", 1, look="painted", progress=False)

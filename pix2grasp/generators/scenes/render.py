@@ -36,6 +36,7 @@ from ...datasets.tables import part_path, samples_to_table, take_shard, write_ta
 from ...datasets.trees import cornell_image_path
 from ...datasets.gripper import BAXTER_GRIPPER, Gripper
 from .grasps import grasps_from_mask
+from .look import LOOKS, photo_look
 from .objects import CATEGORIES, build_object, draw_object, mesh_sources
 
 __all__ = ["CAMERAS", "camera_setup", "SceneRenderer", "generate_scenes", "image_name", "WORKSPACE"]
@@ -67,6 +68,7 @@ class SceneConfig:
     categories: tuple = CATEGORIES
     gripper: Gripper = BAXTER_GRIPPER
     max_redraws: int = 20
+    look: str = "plain"
 
 
 class SceneRenderer:
@@ -199,6 +201,8 @@ class SceneRenderer:
             "positives_table": _table_params(labels.positive_params, top),
             "face_normals": _horizontal_axes(R) if spec.source == "primitive:box" else None,
         }
+        if self.config.look == "photo":  # last, so that both looks draw the same labels
+            rgb = photo_look(rgb, mask, rng)
         return {"rgb": rgb, "depth": depth, "mask": mask, "positives": pos_img, "negatives": neg_img,
                 "record": record}
 
@@ -389,6 +393,7 @@ def generate_scenes(
     preview: bool = False,
     gripper: Gripper = BAXTER_GRIPPER,
     shard: tuple[int, int] = (0, 1),
+    look: str = "plain",
     progress: bool = True,
 ) -> dict:
     """Render ``count`` labelled scenes into a Cornell-format dataset at ``out``.
@@ -416,6 +421,11 @@ def generate_scenes(
         ``i`` of ``n > 1`` writes ``labels/`` and ``objects/`` table parts
         (read as one table by every pix2grasp reader) instead of
         ``labels.parquet``, ``objects.parquet`` and ``z.txt``.
+    look : {'plain', 'photo'}
+        ``photo``: the RGB made to look like a real Cornell photograph (warm white
+        table lit unevenly, floor beyond the table's edge, dark and printed objects,
+        blur, noise, JPEG; :func:`~.look.photo_look`), for pre-training before
+        real photos. Depth, masks and labels are the same either way.
     progress : bool
         Show a progress bar.
 
@@ -434,7 +444,9 @@ def generate_scenes(
     out = Path(out)
     cats = _check_args(out, count, camera, categories)
     mine = take_shard(range(count), shard)
-    config = SceneConfig(camera=camera, categories=cats, gripper=gripper)
+    if look not in LOOKS:
+        raise ValueError(f"look must be one of {', '.join(LOOKS)}, got {look!r}")
+    config = SceneConfig(camera=camera, categories=cats, gripper=gripper, look=look)
     camera_setup(camera).to_json(out / "camera.json")
     todo = [i for i in mine if not (out / ".meta" / f"{image_name(i)[1]}.json").is_file()]
     t0 = time.perf_counter()
