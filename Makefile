@@ -3,8 +3,10 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
 OUT ?= demo-out
+# The real Cornell photos the bundled model learns from (labels beside them); only its weights are kept.
+DATA ?= ../shared/data/cornell-sample
 
-.PHONY: venv test demo bench clean
+.PHONY: venv test demo model bench clean
 
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
@@ -22,9 +24,13 @@ test: venv
 demo: venv
 	$(VENV)/bin/pix2grasp demo $(OUT)
 
+# The bundled generator (pix2grasp/generators/pix2pix/bundled/): synthetic scenes, then DATA; seeded.
+model: venv
+	$(PY) -m pix2grasp.bundling $(DATA) --work model-work
+
 bench: venv
 	$(PIP) install --quiet -e ".[bench]"
 	for f in benchmarks/bench_*.py; do $(PY) $$f; done
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache
+	rm -rf $(VENV) $(OUT) model-work .pytest_cache

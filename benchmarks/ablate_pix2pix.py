@@ -77,7 +77,7 @@ def final_outputs(run: Path, pairs: Path):
     G.eval()
     val = PairData(pairs, "val")
     index = val.first_per_image()
-    a = to_tensor(val.inputs(index, cfg.mask_channel))
+    a = to_tensor(val.inputs(index, cfg.mask_channel, cfg.depth_channel))
     with torch.no_grad():
         fake = np.stack([generate_view(G, a, k) for k in first_views(VIEWS)], axis=1)
     return fake, val, index, cfg

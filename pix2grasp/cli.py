@@ -10,7 +10,7 @@ import sys
 import click
 
 from .datasets.problems import InputError, Problems
-from .generators.pix2pix.config import HEADS, PAPER, RECIPE_FIELDS, TrainConfig
+from .generators.pix2pix.config import HEADS, PAPER, PAPER_SCALE, RECIPE_FIELDS, TrainConfig
 
 
 def _library_call(command):
@@ -158,14 +158,17 @@ def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out, prob
 @click.option("--jaw", default=0.02, show_default=True, help="Gripper plate (finger) width, m.")
 @click.option("--shard", default="0/1", show_default=True,
               help="I/N: render this machine's share of the COUNT images (same images whatever N).")
+@click.option("--look", type=click.Choice(["plain", "photo"]), default="plain", show_default=True,
+              help="'photo': warm white table, floor past its edge, dark and printed objects, blur, noise, JPEG, "
+                   "as real Cornell photos look (for pre-training before real photos).")
 @_library_call
-def scenes(out, count, seed, camera, categories, workers, preview, check, stroke, jaw, shard):
+def scenes(out, count, seed, camera, categories, workers, preview, check, stroke, jaw, shard, look):
     """Render COUNT synthetic Cornell-style scenes with ground-truth grasps into OUT."""
     from .datasets.gripper import Gripper
     from .generators.scenes.render import generate_scenes
 
     s = generate_scenes(out, count, seed=seed, camera=camera, categories=categories, workers=workers, preview=preview,
-                        gripper=Gripper(max_opening=stroke, jaw_size=jaw), shard=_shard(shard))
+                        gripper=Gripper(max_opening=stroke, jaw_size=jaw), shard=_shard(shard), look=look)
     mix = ", ".join(f"{k} {v}" for k, v in sorted(s["categories"].items()))
     click.echo(f"{s['images']} images ({mix}); {s['positives']} positive, {s['negatives']} negative rectangles")
     rate = f", {s['images_per_second']:.1f} images/s" if s["images_per_second"] else ""
@@ -236,6 +239,7 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("lambda_l1")
 @_config_option("head", type=click.Choice(HEADS))
 @_config_option("mask_channel", "--mask-channel/--no-mask-channel")
+@_config_option("depth_channel", "--depth/--no-depth")
 @_config_option("edge_weight")
 @_config_option("best_of")
 @_config_option("rotate", "--rotate/--no-rotate")
@@ -253,7 +257,8 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
     """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt).
 
     The defaults are TrainConfig's (pix2grasp.generators.pix2pix.config): the recipe
-    that won the ablation; --paper gives the paper's.
+    that won on real photographs (benchmarks/real_photos.py); --paper gives the paper's
+    recipe at its scale (ngf 64, batch 1, 100K steps unless given).
     """
     from click.core import ParameterSource
 
@@ -267,6 +272,8 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
         if clash:
             raise click.UsageError(f"--paper sets {', '.join(clash)} to the paper's values; give one or the other")
         options.update(PAPER)
+        options.update({k: v for k, v in PAPER_SCALE.items()
+                        if ctx.get_parameter_source(k) != ParameterSource.COMMANDLINE})
     cfg = TrainConfig(**options)
     s = train_(pairs_dir, run, cfg, device=device, resume=resume, score_fn=grasp_scores)
     click.echo(f"trained to step {s['step']} in {s['seconds']:.0f} s ({s['seconds_per_step'] * 1000:.0f} ms/step)")
@@ -276,22 +283,24 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
 
 
 @main.command()
-@click.argument("checkpoint", type=click.Path())
+@click.argument("checkpoint", type=click.Path(), required=False)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of lines.")
 @_library_call
 def info(checkpoint, as_json):
-    """Say what CHECKPOINT is: its digest, step, recipe, crop and training medians, validation, and start."""
+    """Say what CHECKPOINT (default: the bundled model) is: digest, step, recipe, crop, medians, validation, origin."""
+    from .generators.pix2pix.bundle import bundled_model
     from .generators.pix2pix.training import checkpoint_info
 
-    s = checkpoint_info(checkpoint)
+    s = checkpoint_info(checkpoint or bundled_model())
     if as_json:
         click.echo(json.dumps(s, default=str))
         return
     c = s["config"]
     click.echo(f"{s['path']}: step {s['step']}, {s['parameters']:,} generator parameters, {s['megabytes']:.1f} MB")
     click.echo(f"sha256 {s['sha256']}")
-    click.echo(f"recipe: head {c['head']}, mask channel {c['mask_channel']}, edge weight {c['edge_weight']}, "
-               f"best-of {c['best_of']}, L1 x {c['lambda_l1']}, ngf {c['ngf']}, ndf {c['ndf']}, patch {c['patch']}")
+    click.echo(f"recipe: head {c['head']}, mask channel {c['mask_channel']}, depth channel "
+               f"{c.get('depth_channel', False)}, edge weight {c['edge_weight']}, best-of {c['best_of']}, "
+               f"L1 x {c['lambda_l1']}, ngf {c['ngf']}, ndf {c['ndf']}, patch {c['patch']}")
     click.echo(f"input: {c['size']} px from {c['crop']} crops of {c['crop_size']} px; medians h {c['median_h']:.1f}, "
                f"w {c['median_w']:.1f} px" + (f"; started from {c['init']}" if c.get("init") else ""))
     m = s["metrics"]
@@ -300,6 +309,8 @@ def info(checkpoint, as_json):
                                                            ("accuracy", "baseline_accuracy", "val_l1") if k in m))
     if s["best"]:
         click.echo(f"the run's best step: {s['best']['step']}")
+    for k, v in (s["provenance"] or {}).items():
+        click.echo(f"{k}: {v}")
 
 
 @main.command()
@@ -342,18 +353,20 @@ def extract(generated, out, inputs, thickness, filled, problems):
 
 
 @main.command()
-@click.argument("checkpoint", type=click.Path())
 @click.argument("images", type=click.Path())
 @click.argument("out", type=click.Path())
+@click.option("--checkpoint", "-m", type=click.Path(), default=None,
+              help="A trained model (run/best.pt); default: the bundled model (`pix2grasp info` shows what it is).")
 @click.option("--samples", default=1, show_default=True, help="K stochastic generations, clustered and ranked.")
 @click.option("--views", default=8, show_default=True,
               help="Symmetries of each crop the generator also runs on (1-8); all outputs vote.")
 @click.option("--route", "route_mode", type=click.Choice(["auto", "translate", "keep"]), default="auto",
               show_default=True, help="'auto': move the label to the centroid of regular, solid objects (the paper's "
                                       "translation module); 'translate': always; 'keep': never.")
-@click.option("--refine", "refine_mode", type=click.Choice(["fixed", "measured"]), default="fixed", show_default=True,
+@click.option("--refine", "refine_mode", type=click.Choice(["fixed", "measured", "none"]), default=None,
               help="'fixed': plate size and opening from the training medians; 'measured': opening from the object "
-                   "mask across the grasp.")
+                   "mask across the grasp; 'none': the sizes as generated (best on real photos). Default: the "
+                   "model's own choice (the bundled model: none), else fixed.")
 @click.option("--fallback", type=click.Choice(["none", "geometric"]), default="none", show_default=True,
               help="An image with no usable generated rectangle gets the geometric baseline (centroid, minor axis).")
 @click.option("--overlays", is_flag=True, help="Overlay PNGs and an HTML contact sheet.")
@@ -363,9 +376,9 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--depth", "depth_dir", type=click.Path(), default=None,
               help="Folder of depth images, for images without depth beside them.")
 @_library_call
-def annotate(checkpoint, images, out, samples, views, route_mode, refine_mode, fallback, overlays, shard, device,
+def annotate(images, out, checkpoint, samples, views, route_mode, refine_mode, fallback, overlays, shard, device,
              batch_size, depth_dir, problems):
-    """Label every image of IMAGES with a trained CHECKPOINT into OUT.
+    """Label every image of IMAGES into OUT, with the bundled model or a trained --checkpoint.
 
     OUT is a complete Cornell tree (images linked, cpos/cneg, d.tiff depth) with
     annotations.parquet; shard I of N>1 writes annotations/part-I-of-N.parquet.

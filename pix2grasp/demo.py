@@ -24,12 +24,12 @@ __all__ = ["DemoConfig", "run_demo"]
 class DemoConfig:
     """Sizes of a demo run. ``quick()`` is the small one."""
 
-    scenes: int = 700
-    steps: int = 4000
+    scenes: int = 400
+    steps: int = 2500
     save_every: int = 500
     size: int = 128
     crop_size: int = 160
-    ngf: int = 32
+    ngf: int = 16
     ndf: int = 16
     batch_size: int = 4
     workers: int = 2
@@ -74,10 +74,8 @@ def _evaluate_demo(out: Path, held: Path, checkpoint, test_ids, by_id, problems)
     """Accuracy of the annotations on the held-out images, of Pix2Pix alone, and of the geometric baseline."""
     import pyarrow as pa
 
-    from .annotator.annotate import label_image
+    from .annotator.annotate import write_baseline
     from .datasets.convert import evaluate
-    from .datasets.cornell import write_cornell_sample
-    from .datasets.geometry import params_to_corners
     from .datasets.tables import read_table
     from .generators.pix2pix.inference import Pix2PixModel
 
@@ -88,13 +86,8 @@ def _evaluate_demo(out: Path, held: Path, checkpoint, test_ids, by_id, problems)
     alone, alone_break = evaluate(own, held, problems=problems)
     base_dir = out / "baseline"
     model = Pix2PixModel(checkpoint, "cpu")
-    for image_id in test_ids:
-        s = by_id[image_id]
-        img = s.read_image()
-        labels = label_image(img, [], model.style, model.crop(img), median_h=model.config.median_h,
-                             median_w=None, fallback="geometric")
-        if labels:
-            write_cornell_sample(base_dir, Path(s.image).name, params_to_corners(labels[0].params))
+    plate = model.config.median_h * model.config.crop_size / model.config.size
+    write_baseline([by_id[i].image_path for i in test_ids], base_dir, plate=plate)
     base, base_break = evaluate(base_dir, held, problems=problems)
     return {"accuracy": result.accuracy, "images": result.images, "correct": result.n_correct,
             "missing": result.missing, "by_category": breakdown.get("category", {}),

@@ -76,7 +76,7 @@ def test_two_shards_into_one_out_give_one_table_of_all_images(tiny_model, tiny_s
         shutil.copy(s.root / s.depth, (images if k % 2 else depth_dir) / f"{s.image_id}d.tiff")
     out = tmp_path / "out"
     for i in (0, 1):
-        r = CliRunner().invoke(main, ["annotate", str(tiny_model), str(images), str(out), "--shard", f"{i}/2",
+        r = CliRunner().invoke(main, ["annotate", str(images), str(out), "-m", str(tiny_model), "--shard", f"{i}/2",
                                       "--views", "1", "--fallback", "geometric", "--depth", str(depth_dir)])
         assert r.exit_code == 0, r.output
     parts = sorted(p.name for p in (out / "annotations").iterdir())
@@ -170,3 +170,25 @@ def test_validation_scores_a_known_case_exactly(tiny_pairs):
     assert wrong["accuracy_raw"] == 0.0 and wrong["accuracy_refined"] == 0.0 and wrong["accuracy"] == 0.0
     # Validation's pipeline accuracy is label_image's: the same labels, scored the same way.
     assert 0.0 <= right["baseline_accuracy"] <= 1.0 and right["accuracy"] >= wrong["accuracy"]
+
+
+def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp_path):
+    from pix2grasp.generators.pix2pix.bundle import BUNDLED_MODEL, weights_digest
+    from pix2grasp.generators.pix2pix.training import load_checkpoint
+
+    assert BUNDLED_MODEL.is_file() and BUNDLED_MODEL.stat().st_size <= 10_000_000
+    state = load_checkpoint(BUNDLED_MODEL)
+    p = state["provenance"]
+    assert weights_digest(state["generator"]) == p["weights_sha256"]  # the weights are the ones recorded
+    assert {"data", "steps", "recipe", "package_version", "command"} <= set(p)
+    assert state["annotate"] == {"refine_mode": "none"}  # sizes as drawn: best on real photos
+    info = CliRunner().invoke(main, ["info"])
+    assert info.exit_code == 0 and p["weights_sha256"] in info.output and f"data: {p['data']}" in info.output
+    images = tmp_path / "images"
+    for s in list(CornellDataset(tiny_scenes))[:3]:
+        write_rgb(images / f"{s.image_id}r.png", s.read_image())
+    r = CliRunner().invoke(main, ["annotate", str(images), str(tmp_path / "out"), "--views", "2"])
+    assert r.exit_code == 0, r.output
+    table = read_table(tmp_path / "out" / "annotations.parquet")
+    assert table.num_rows >= 3 and "pix2pix" in table.column("source").to_pylist()
+    assert sorted(p.name for p in (tmp_path / "out" / "01").glob("*cpos.txt"))

@@ -23,6 +23,26 @@ def test_every_option_has_help():
     assert not missing
 
 
+def test_the_readme_names_the_default_recipe():
+    import re
+    from dataclasses import fields
+    from pathlib import Path
+
+    from pix2grasp.generators.pix2pix.config import PAPER_SCALE, RECIPE_FIELDS
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    flags = re.search(r"`train`'s defaults are this recipe:\s*`([^`]+)`", readme).group(1).split()
+    ctx = main.commands["train"].make_context("train", ["PAIRS", "RUN", *flags])
+    named = {p.name for p in main.commands["train"].params
+             if isinstance(p, click.Option) and ctx.get_parameter_source(p.name) == click.core.ParameterSource.COMMANDLINE}
+    assert named >= set(RECIPE_FIELDS) | set(PAPER_SCALE) | {"depth_channel"}
+    defaults = TrainConfig()
+    for name in named:
+        value = ctx.params[name] if name != "patch" else int(ctx.params[name])
+        assert value == getattr(defaults, name), name
+    assert {f.name for f in fields(TrainConfig)} >= named
+
+
 def test_train_options_are_the_configs_defaults():
     params = {p.name: p for p in main.commands["train"].params}
     for name in ("steps", "ngf", "head", "mask_channel", "edge_weight", "best_of", "lambda_l1", "val_views"):
@@ -47,7 +67,7 @@ def pipeline(tmp_path_factory):
 
 def test_scenes_pairs_and_train_commands(pipeline):
     config = json.loads((pipeline / "run" / "config.json").read_text())
-    assert config["head"] == "layer" and config["lambda_l1"] == 1000.0 and config["steps"] == 2
+    assert config["head"] == "region" and config["lambda_l1"] == 1000.0 and config["steps"] == 2
     assert pq.read_table(pipeline / "pairs" / "pairs.parquet").num_rows > 0
 
 
@@ -61,7 +81,7 @@ def test_paper_and_a_contradicting_flag_is_an_error(pipeline, tmp_path):
 
 
 def test_annotate_calibrate_and_check_commands(pipeline, tmp_path):
-    out = _ok(["annotate", pipeline / "run" / "best.pt", pipeline / "scenes", tmp_path / "ann", "--views", 1,
+    out = _ok(["annotate", pipeline / "scenes", tmp_path / "ann", "--checkpoint", pipeline / "run" / "best.pt", "--views", 1,
                "--fallback", "geometric", "--route", "translate", "--refine", "measured"])
     assert "4 images: 4 labelled" in out
     out = _ok(["calibrate", "--simulate", "--count", 12, "--out", tmp_path / "calib.json"])
@@ -76,7 +96,7 @@ def test_info_says_what_a_checkpoint_is(pipeline):
 
     best = pipeline / "run" / "best.pt"
     out = _ok(["info", best])
-    assert "step 2" in out and "head layer" in out and hashlib.sha256(best.read_bytes()).hexdigest() in out
+    assert "step 2" in out and "head region" in out and hashlib.sha256(best.read_bytes()).hexdigest() in out
     s = json.loads(_ok(["info", best, "--json"]).splitlines()[0])
     assert s["config"]["lambda_l1"] == 1000.0 and s["parameters"] > 0
     r = CliRunner().invoke(main, ["info", str(pipeline / "pairs" / "pairs.parquet")])

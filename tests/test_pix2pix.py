@@ -7,6 +7,7 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 
+from pix2grasp.datasets.drawing import RectangleStyle
 from pix2grasp.datasets.problems import InputError
 from pix2grasp.generators.pix2pix.networks import count_parameters, define_D, define_G
 from pix2grasp.generators.pix2pix.config import TrainConfig
@@ -199,3 +200,64 @@ def test_init_takes_the_weights_and_starts_a_new_schedule(tiny_pairs, tmp_path):
     with pytest.raises(InputError, match="does not fit"):
         _Models.build(replace(cfg, ngf=8), torch.device("cpu")).initialise_from(tmp_path / "a" / "latest.pt",
                                                                                  torch.device("cpu"))
+
+
+def test_depth_channel_reaches_the_generator(tiny_pairs, tiny_scenes, tmp_path):
+    from pix2grasp.datasets.images import read_depth, read_rgb
+    from pix2grasp.generators.pix2pix.inference import Pix2PixModel
+    from pix2grasp.generators.pix2pix.pairs import PairData
+
+    data = PairData(tiny_pairs, "train")
+    assert (tiny_pairs / "depth").is_dir() and (data.depth != 128).any()  # the scenes' depth was written
+    rng = np.random.default_rng(0)
+    both = data.batch([0, 1], rng, RectangleStyle(), 0.1, True,
+                      mask_channel=True, depth_channel=True)
+    assert both["a"].shape == (2, 64, 64, 5)
+    assert data.inputs([0], mask_channel=False, depth_channel=True).shape == (1, 64, 64, 4)
+    # Objects stand above the table: the crop's middle is nearer than its mean.
+    assert data.depth[:, 28:36, 28:36].mean() > 128
+    train(tiny_pairs, tmp_path / "d", _cfg(depth_channel=True), device="cpu", progress=False)
+    model = Pix2PixModel(tmp_path / "d" / "latest.pt", device="cpu")
+    assert next(model.G.parameters()).shape[1] == 4  # RGB + depth (the paper's recipe has no mask channel)
+    image = next(tiny_scenes.rglob("*r.png"))
+    _, _, net = model.prepare(read_rgb(image), read_depth(image.with_name(image.name.replace("r.png", "d.tiff"))))
+    assert net.shape == (64, 64, 4) and (net[..., 3] != 128).any()
+    files, _, _, _, nets = model.read_batch([image], None)
+    assert np.array_equal(nets[0], net)  # read_batch finds the depth beside the image
+
+
+def test_export_keeps_the_generator_in_fp16_with_its_provenance(tiny_pairs, tmp_path):
+    from pix2grasp.generators.pix2pix.bundle import export_generator, weights_digest
+    from pix2grasp.generators.pix2pix.inference import Pix2PixModel
+    from pix2grasp.generators.pix2pix.training import checkpoint_info
+
+    train(tiny_pairs, tmp_path / "a", _cfg(), device="cpu", progress=False)
+    slim = export_generator(tmp_path / "a" / "latest.pt", tmp_path / "g.pt", provenance={"data": "8 scenes"})
+    state = load_checkpoint(slim)
+    assert all(v.dtype == torch.float16 for v in state["generator"].values() if v.is_floating_point())
+    assert "discriminator" not in state and "opt_g" not in state
+    assert slim.stat().st_size < (tmp_path / "a" / "latest.pt").stat().st_size / 2
+    p = checkpoint_info(slim)["provenance"]
+    assert p["data"] == "8 scenes" and p["step"] == 6 and p["package_version"]
+    assert p["weights_sha256"] == weights_digest(state["generator"])
+    full, half = Pix2PixModel(tmp_path / "a" / "latest.pt", "cpu"), Pix2PixModel(slim, "cpu")
+    x = torch.rand(1, 3, 64, 64) * 2 - 1
+    with torch.no_grad():
+        assert (full.G(x) - half.G(x)).abs().max() < 0.02  # fp16 weights, fp32 arithmetic
+    # A slim file starts a fine-tuning like any checkpoint: the generator taken, the discriminator new.
+    tuned = train(tiny_pairs, tmp_path / "b", _cfg(steps=3, save_every=3, init=str(slim)), device="cpu", progress=False)
+    assert tuned["step"] == 3
+
+
+def test_the_paper_flag_sets_the_papers_scale_where_no_flag_says_otherwise(tiny_pairs, tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from pix2grasp.cli import main
+
+    r = CliRunner().invoke(main, ["train", str(tiny_pairs), str(tmp_path / "p"), "--paper", "--ngf", "4", "--ndf", "4",
+                                  "--steps", "2", "--save-every", "2", "--patch", "16", "--device", "cpu"])
+    assert r.exit_code == 0, r.output
+    cfg = json.loads((tmp_path / "p" / "config.json").read_text())
+    assert (cfg["head"], cfg["ngf"], cfg["steps"], cfg["batch_size"]) == ("image", 4, 2, 1)  # batch: the paper's

@@ -47,7 +47,8 @@ from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entr
 from .extraction import extract_pose
 from .routing import ROUTES, geometric_grasp, refine, route, translate_to_centroid
 
-__all__ = ["Label", "extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image"]
+__all__ = ["Label", "extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image",
+           "write_baseline"]
 
 
 def _rows(image_rel, image_id, params, status, score, source, route_name, rect_index, extra=None):
@@ -239,7 +240,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     crop : SquareCrop
         The crop the candidates were generated in.
     route_mode : {'auto', 'translate', 'keep'}
-    refine_mode : {'fixed', 'measured'}
+    refine_mode : {'fixed', 'measured', 'none'}
     median_h, median_w : float, optional
         Training medians in crop pixels (fixed refinement).
     fallback : {None, 'geometric'}
@@ -290,14 +291,15 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route_mode: str = "auto",
-             refine_mode: str = "fixed", overlays: bool = False, shard: tuple[int, int] = (0, 1),
+             refine_mode: str | None = None, overlays: bool = False, shard: tuple[int, int] = (0, 1),
              fallback: str | None = None, device: str = "auto", batch_size: int = 8, seed: int = 0,
              depth_dir=None, problems: Problems | None = None, progress: bool = True) -> dict:
     """Label a folder of new object images with a trained model.
 
     Parameters
     ----------
-    checkpoint : str or Path
+    checkpoint : str, Path or None
+        A trained model; None: the one bundled with the package.
     images : str or Path
         Folder of images of any size.
     out : str or Path
@@ -309,7 +311,9 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
         (:data:`~pix2grasp.generators.pix2pix.views.VIEW_ORDER`), mapped back; all
         ``samples * views`` outputs vote.
     route_mode : {'auto', 'translate', 'keep'}
-    refine_mode : {'fixed', 'measured'}
+    refine_mode : {'fixed', 'measured', 'none'}, optional
+        Default: the model's recorded choice (the bundled model: ``none``, the
+        sizes as drawn, best on real photos), else ``fixed``.
     overlays : bool
         Write ``OUT/overlays/<name>_overlay.png`` and ``OUT/index.html``.
     shard : (i, n)
@@ -347,12 +351,13 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     files = take_shard(every, shard)
     model = Pix2PixModel(checkpoint, device)
     cfg = model.config
+    refine_mode = refine_mode or model.annotate_defaults.get("refine_mode", "fixed")
     done_dir = out / ".done"
     todo = [f for f in files if not (done_dir / f"{names[f]}.json").is_file()]
     t0 = time.perf_counter()
     bar = progress_bar(len(todo), "annotate", "img", enabled=progress)
     for start in range(0, len(todo), batch_size):
-        batch, imgs, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems)
+        batch, imgs, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems, depth_dir)
         gens = [model.generate(nets, stochastic=samples > 1, seed=seed + k, view=v)
                 for k in range(samples) for v in view_list] if nets else []
         for j, (f, img, crop) in enumerate(zip(batch, imgs, crops)):
@@ -366,6 +371,43 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     return _summarise(out, [names[f] for f in every], [names[f] for f in files], problems,
                       resumed=len(files) - len(todo), seconds=seconds, overlays=overlays, root=Path(images),
                       table=part_path(out / "annotations.parquet", shard))
+
+
+def write_baseline(images, out, *, plate: float) -> int:
+    """Label images with the geometric baseline alone: the yardstick every model must beat.
+
+    Parameters
+    ----------
+    images : list of str or Path
+        Image files; the labels are named after them (``<stem>cpos.txt``).
+    out : str or Path
+        Folder for the label files.
+    plate : float
+        The rectangles' plate size ``h``, image px (a model's training median).
+
+    Returns
+    -------
+    labelled : int
+        Images with an object (the others get no label and count as wrong).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> img = np.full((100, 100, 3), 230, np.uint8); img[40:60, 30:70] = (200, 30, 30)
+    >>> d = Path(tempfile.mkdtemp()); write_rgb(d / "box.png", img)
+    >>> write_baseline([d / "box.png"], d / "labels", plate=10.0)
+    1
+    """
+    from ..datasets.cornell import write_cornell_sample
+
+    labelled = 0
+    for f in map(Path, images):
+        shape = object_shape(object_mask(read_rgb(f)))
+        if shape is not None:
+            write_cornell_sample(out, f.name, params_to_corners(geometric_grasp(shape, h=plate)[None]))
+            labelled += 1
+    return labelled
 
 
 def _write_image_result(out: Path, root: Path, f: Path, cornell_id: str, image, labels, overlays: bool, style,

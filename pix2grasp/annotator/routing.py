@@ -69,15 +69,17 @@ def refine(params, mode: str = "fixed", h: float | None = None, w: float | None 
 
     Parameters
     ----------
-    mode : {'fixed', 'measured'}
+    mode : {'fixed', 'measured', 'none'}
         ``fixed``: ``h`` and ``w`` given (the training medians stored with the
         model); ``measured``: ``w`` is the object's extent along the opening
         direction through the rectangle's band, plus ``clearance`` px on each
-        side (``h`` kept, or ``h`` if given).
+        side (``h`` kept, or ``h`` if given); ``none``: the sizes as generated.
     mask : ndarray of bool, shape (H, W)
         The object, for ``measured``.
     """
     p = np.array(params, dtype=np.float64).reshape(-1, 5)
+    if mode == "none":
+        return p
     if mode == "fixed":
         if h is not None:
             p[:, H] = h
@@ -85,7 +87,7 @@ def refine(params, mode: str = "fixed", h: float | None = None, w: float | None 
             p[:, W] = w
         return p
     if mode != "measured":
-        raise ValueError(f"refine mode must be 'fixed' or 'measured', got {mode!r}")
+        raise ValueError(f"refine mode must be 'fixed', 'measured' or 'none', got {mode!r}")
     if mask is None or not np.any(mask):
         return p
     if h is not None:

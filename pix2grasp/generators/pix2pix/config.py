@@ -1,15 +1,17 @@
 """Pix2Pix training options, one source for the library, the command line, the demo and the benchmarks.
 
-``TrainConfig()`` is the default recipe of ``pix2grasp train`` and of the
-demo, the best of ``benchmarks/ablate_pix2pix.py`` at CPU scale: the
-rectangle-layer head, the object mask as a fourth input channel, extra L1
-weight on the rectangle's pixels, the best-of-6 L1 loss and L1 x 1000.
+``TrainConfig()`` is the default recipe of ``pix2grasp train``, the winner
+of ``benchmarks/real_photos.py`` (object-wise cross-validation on real
+Cornell photographs) at CPU scale: the region head (the rectangle's region,
+drawn as its outline), the object mask as a fourth input channel, extra L1
+weight on the rectangle's pixels, the best-of-6 L1 loss and L1 x 1000, with
+a small generator (ngf 16, ndf 16), batches of 4 and 2,000 steps.
 ``TrainConfig.paper()`` is the paper's exact recipe (``train --paper``): the
-U-Net's own image output, RGB input, plain L1 x 100 against one target; the
-fields it changes are :data:`PAPER`. ``HEADS`` are the generator outputs to
-choose from; ``region`` (the rectangle's region, drawn as its outline) scored
-below ``layer`` at ngf 32 on synthetic scenes but above it with small models
-and on the 20 real Cornell images (README, "The Pix2Pix recipe").
+U-Net's own image output, RGB input, plain L1 x 100 against one target
+(:data:`PAPER`, the fields an explicit flag must not contradict), at the
+paper's scale (:data:`PAPER_SCALE`: ngf 64, batch 1, 100K steps, which
+explicit flags may change). ``HEADS`` are the generator outputs to choose
+from.
 
 Each field's ``metadata['help']`` is the help text of its ``train`` option.
 The module is free of torch so the command line reads it without loading torch.
@@ -21,13 +23,15 @@ from dataclasses import dataclass, field, fields, replace
 
 from ...datasets.drawing import RectangleStyle
 
-__all__ = ["HEADS", "PAPER", "RECIPE_FIELDS", "TrainConfig"]
+__all__ = ["HEADS", "PAPER", "PAPER_SCALE", "RECIPE_FIELDS", "TrainConfig"]
 
 HEADS = ("image", "layer", "region")
 #: The recipe fields: what ``--paper`` sets and an explicit flag must not contradict.
 RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "best_of", "lambda_l1")
 #: The paper's values of the recipe fields.
 PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "best_of": 0, "lambda_l1": 100.0}
+#: The paper's scale: what ``--paper`` sets unless a flag says otherwise.
+PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1}
 
 
 def _opt(default, help: str, **kw):
@@ -46,26 +50,28 @@ class TrainConfig:
     Examples
     --------
     >>> TrainConfig().head, TrainConfig.paper().head
-    ('layer', 'image')
-    >>> TrainConfig.paper(steps=10).steps
-    10
+    ('region', 'image')
+    >>> TrainConfig.paper().ngf, TrainConfig.paper(steps=10).steps
+    (64, 10)
     """
 
-    steps: int = _opt(100_000, "Training steps.")
-    save_every: int = _opt(1000, "Validate and checkpoint every N steps.")
+    steps: int = _opt(2000, "Training steps.")
+    save_every: int = _opt(250, "Validate and checkpoint every N steps.")
     patch: int = _opt(70, "PatchGAN receptive field, px: 70, 16 or 1 (pixel GAN).")
-    ngf: int = _opt(64, "Generator width (filters in the first layer).")
-    ndf: int = _opt(64, "Discriminator width.")
+    ngf: int = _opt(16, "Generator width (filters in the first layer).")
+    ndf: int = _opt(16, "Discriminator width.")
     size: int = _opt(256, "Side of A and B, px (from the pairs).")
-    batch_size: int = _opt(1, "Pairs per step.")
+    batch_size: int = _opt(4, "Pairs per step.")
     lr: float = _opt(2e-4, "Adam learning rate.")
     beta1: float = _opt(0.5, "Adam beta1.")
     lambda_l1: float = _opt(1000.0, "Weight of the L1 term (the paper: 100).")
     gan_mode: str = _opt("vanilla", "GAN loss: 'vanilla' (cross-entropy) or 'lsgan' (least squares).")
     decay_start: float = _opt(0.5, "Share of the steps after which the learning rate decays linearly to 0.")
-    head: str = _opt("layer", "'image': the paper's U-Net output; 'layer': paint only the rectangle layer over A; "
+    head: str = _opt("region", "'image': the paper's U-Net output; 'layer': paint only the rectangle layer over A; "
                               "'region': paint the rectangle's region and draw its outline over A.")
     mask_channel: bool = _opt(True, "Feed the object mask as a fourth input channel.")
+    depth_channel: bool = _opt(False, "Feed depth as a further input channel (per crop, mean removed, +-15 cm); "
+                                      "images without depth get a flat channel.")
     edge_weight: float = _opt(10.0, "Extra L1 weight on the rectangle's pixels.")
     best_of: int = _opt(6, "L1 against the nearest of up to K positives of the image (0: the pair's own only).")
     label_smoothing: float = _opt(0.0, "Real label for D is 1 - this.")
@@ -87,8 +93,8 @@ class TrainConfig:
 
     @classmethod
     def paper(cls, **kw) -> "TrainConfig":
-        """The paper's recipe (:data:`PAPER`), with any other fields given."""
-        return cls(**{**PAPER, **kw})
+        """The paper's recipe (:data:`PAPER`) at its scale (:data:`PAPER_SCALE`), with any other fields given."""
+        return cls(**{**PAPER, **PAPER_SCALE, **kw})
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":

@@ -14,12 +14,14 @@ import pyarrow as pa
 import torch
 
 from ...datasets.crop import SquareCrop
-from ...datasets.images import list_images, read_rgb, write_rgb
+from ...datasets.depth import depth_channel, find_depth
+from ...datasets.images import list_images, read_depth, read_rgb, write_rgb
 from ...datasets.objects import object_mask
 from ...datasets.problems import InputError, Problems
 from ...datasets.tables import write_table
 from ...datasets.drawing import RectangleStyle
 from .pairs import crop_for
+from .bundle import bundled_model
 from .config import TrainConfig
 from .tensors import to_tensor
 from .training import build_models, generate_view, load_checkpoint, resolve_device
@@ -33,7 +35,9 @@ class Pix2PixModel:
 
     Parameters
     ----------
-    checkpoint : str or Path
+    checkpoint : str, Path or None
+        A training checkpoint or an exported generator; None: the bundled model
+        (:data:`~.bundle.BUNDLED_MODEL`).
     device : str
         ``auto`` uses CUDA when present.
 
@@ -42,10 +46,14 @@ class Pix2PixModel:
     config : TrainConfig
     style : RectangleStyle
         Colours and thickness the model draws with.
+    annotate_defaults : dict
+        ``annotate`` options recorded with an exported model (e.g. ``refine_mode``); empty otherwise.
     """
 
-    def __init__(self, checkpoint, device: str = "auto"):
+    def __init__(self, checkpoint=None, device: str = "auto"):
         self.device = resolve_device(device)
+        checkpoint = bundled_model() if checkpoint is None else checkpoint
+        self.path = Path(checkpoint)
         state = load_checkpoint(checkpoint, map_location=self.device)
         self.config = TrainConfig.from_dict(state["config"])
         self.style = RectangleStyle.from_dict(self.config.style)
@@ -53,28 +61,33 @@ class Pix2PixModel:
         self.G.load_state_dict(state["generator"])
         self.G.eval()
         self.step = int(state["step"])
+        self.annotate_defaults = dict(state.get("annotate") or {})
 
     def crop(self, image: np.ndarray) -> SquareCrop:
         """The crop the model was trained with (``labels`` crops fall back to ``object``: no labels here)."""
         policy = "object" if self.config.crop == "labels" else self.config.crop
         return crop_for(image, policy, self.config.crop_size, self.config.size)
 
-    def prepare(self, image: np.ndarray):
+    def prepare(self, image: np.ndarray, depth: np.ndarray | None = None):
         """Crop an image as in training: the crop, its RGB pixels, and the network input.
 
         The object-mask channel is computed on the whole image and then cropped, exactly as
         :func:`~.pairs.make_pairs` made it (a mask of the crop alone would take the object,
-        which fills the middle of the crop, for the table).
+        which fills the middle of the crop, for the table). ``depth`` (H, W), metres, feeds
+        the depth channel of a model trained with one (None: a flat channel).
         """
         crop = self.crop(image)
         a = crop.apply(image)
-        net = a
-        if self.config.mask_channel:
-            net = np.concatenate([a, crop.apply(object_mask(image).astype(np.uint8) * 255)[..., None]], axis=2)
+        extra = ([crop.apply(object_mask(image).astype(np.uint8) * 255)] if self.config.mask_channel else []) + \
+            ([depth_channel(depth, crop)] if self.config.depth_channel else [])
+        net = np.concatenate([a, np.stack(extra, axis=2)], axis=2) if extra else a
         return crop, a, net
 
-    def read_batch(self, files, problems: Problems):
+    def read_batch(self, files, problems: Problems, depth_dir=None):
         """Read and prepare images; unreadable files are reported and left out.
+
+        A model with a depth channel reads each image's depth where
+        :func:`~pix2grasp.datasets.depth.find_depth` finds it (in ``depth_dir`` first).
 
         Returns
         -------
@@ -88,7 +101,11 @@ class Pix2PixModel:
             except InputError as err:
                 problems.add_error(err, kind="unreadable images")
                 continue
-            c, a, net = self.prepare(img)
+            depth = None
+            if self.config.depth_channel:
+                found = find_depth(f, depth_dir)
+                depth = read_depth(found) if found else None
+            c, a, net = self.prepare(img, depth)
             kept.append(f)
             images.append(img)
             crops.append(c)

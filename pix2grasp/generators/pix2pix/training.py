@@ -112,7 +112,8 @@ def checkpoint_info(path) -> dict:
     info : dict
         ``path``, ``sha256`` (of the file), ``megabytes``, ``step``, ``parameters`` (generator),
         ``config`` (the run's :class:`TrainConfig` as a dict: recipe, size, crop, style, medians,
-        ``init``), ``metrics`` (its validation at that step) and ``best`` (the run's best step).
+        ``init``), ``metrics`` (its validation at that step), ``best`` (the run's best step) and
+        ``provenance`` (an exported generator's data, steps, recipe and package version; else None).
 
     Examples
     --------
@@ -127,12 +128,12 @@ def checkpoint_info(path) -> dict:
     n_params = int(sum(v.numel() for v in state["generator"].values() if torch.is_floating_point(v)))
     return {"path": str(path), "sha256": digest, "megabytes": path.stat().st_size / 1e6, "step": int(state["step"]),
             "parameters": n_params, "config": state["config"], "metrics": state.get("metrics", {}),
-            "best": state.get("best")}
+            "best": state.get("best"), "provenance": state.get("provenance")}
 
 
 def build_models(cfg: TrainConfig, device):
     style = RectangleStyle.from_dict(cfg.style)
-    in_nc = 4 if cfg.mask_channel else 3
+    in_nc = 3 + int(cfg.mask_channel) + int(cfg.depth_channel)
     G = define_G(cfg.size, cfg.ngf, in_nc, cfg.head, plate_color=style.plate_color,
                  opening_color=style.opening_color, thickness=style.thickness).to(device)
     D = define_D(cfg.patch, cfg.ndf, in_nc + 3).to(device)
@@ -223,8 +224,8 @@ class _Models:
             raise InputError(path, f"its generator does not fit this config ({str(err).splitlines()[0]})") from None
         try:
             self.D.load_state_dict(state["discriminator"])
-        except RuntimeError:
-            pass  # another discriminator (patch, ndf): a new one learns against the loaded generator
+        except (KeyError, RuntimeError):
+            pass  # none (a slim, exported generator) or another (patch, ndf): a new one learns against it
 
     def distribute(self, dev: torch.device) -> None:
         """Wrap G and D in DistributedDataParallel: gradients are averaged over the ranks."""
@@ -426,7 +427,7 @@ def train(
         rng = np.random.default_rng([cfg.seed, step, rank])
         index = rng.integers(0, len(data), cfg.batch_size)
         batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of, cfg.rotate,
-                           regions=cfg.head == "region")
+                           regions=cfg.head == "region", depth_channel=cfg.depth_channel)
         losses = _train_step(models, batch, cfg, dev, style)
         step += 1
         bar.set_postfix(d=losses["loss_d"], g=losses["loss_g_gan"], l1=losses["loss_l1"])
@@ -490,7 +491,7 @@ def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=Non
     index = val.first_per_image()[: cfg.val_images]
     style = RectangleStyle.from_dict(cfg.style)
     G.eval()
-    a = to_tensor(val.inputs(index, cfg.mask_channel), device)
+    a = to_tensor(val.inputs(index, cfg.mask_channel, cfg.depth_channel), device)
     fake = generate_batch(G, a)
     b = to_tensor(np.stack([draw_rectangles(val.A[i], val.corners[i : i + 1], style) for i in index]), device)
     nearest = [min(float((fake[j] - to_tensor(draw_rectangles(val.A[i], p[None], style), device)).abs().mean())
