@@ -1,0 +1,284 @@
+"""Real photographs: object-wise 3-fold cross-validation over the 60 Cornell images (issue 13).
+
+The objects and folds are ``benchmarks/cornell_objects.csv`` (one row per image:
+``image_id, object_id, shape, fold``), assigned by looking at the images: every
+image of an object is in one fold, and ``shape`` is the hand label
+(``regular``: solid, the centroid is a good grasp centre; ``irregular``: rings,
+frames, glasses, shoes), the truth for the routing rule.
+
+For each recipe and each fold the model is trained on the other two folds
+(``pairs`` with an object-wise validation split inside them, ``best.pt`` chosen
+on that validation), then ``annotate`` labels the held-out fold's images and
+the rectangle metric scores them against their Cornell positives. Rows:
+
+* ``alone`` - Pix2Pix alone (an image without a usable generated rectangle is wrong);
+* ``+fallback`` - ``annotate --fallback geometric``;
+* ``translate`` / ``keep`` - ``annotate --route translate|keep`` (``alone`` is ``--route auto``);
+* ``latest.pt`` - Pix2Pix alone with the run's final checkpoint instead of ``best.pt``
+  (a validation split of two or three objects chooses ``best.pt``);
+* ``baseline`` - the geometric baseline (centroid, minor axis), no learning;
+
+each as the mean over folds, the worst fold, and the mean of ``alone - baseline``'s
+worst fold. A recipe may pre-train on synthetic ``cornell``-camera scenes and
+fine-tune on the real pairs (``init``; ``look="photo"`` scenes made to look like the
+real photos), and may feed depth (``depth_channel``).
+
+Run (one torch job at a time on a 2-core machine):
+
+    python benchmarks/real_photos.py --data ../shared/data/cornell-sample --out /tmp/real
+    python benchmarks/real_photos.py --data DATA --out /tmp/real --recipes default region-256
+
+Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import hashlib
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+OBJECTS = HERE / "cornell_objects.csv"
+
+# Each recipe: pairs options, train options (over BUDGET), an optional synthetic pre-training, and annotate
+# options. Recipes that train alike share their runs (``OUT/runs/<digest>``): an annotate option costs no training.
+_PAIRS = dict(crop_size=200, size=128)
+RECIPES = {
+    "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
+    "region": dict(pairs=_PAIRS, train=dict(head="region")),
+    "region sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(refine_mode="none")),
+    "region pretrained": dict(pairs=_PAIRS, train=dict(head="region"), pretrain=dict(scenes=400, steps=1500)),
+    "region pretrained sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region"),
+                                             pretrain=dict(scenes=400, steps=1500), annotate=dict(refine_mode="none")),
+    "region photo-pretrained sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region"),
+                                                   pretrain=dict(scenes=400, steps=1500, look="photo"),
+                                                   annotate=dict(refine_mode="none")),
+    "region rotate sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", rotate=True),
+                                         annotate=dict(refine_mode="none")),
+    "region depth sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", depth_channel=True),
+                                        annotate=dict(refine_mode="none")),
+    "region ngf32 sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", ngf=32),
+                                        annotate=dict(refine_mode="none")),
+    "region 256px sizes-as-drawn": dict(pairs=dict(crop_size=300, size=256), train=dict(head="region", batch_size=2),
+                                        annotate=dict(refine_mode="none")),
+}
+#: The budget every recipe trains with, unless it sets its own.
+BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64)
+
+
+def read_objects(path=OBJECTS) -> list[dict]:
+    """The hand-made object table: one dict per image."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def link_tree(data: Path, rows: list[dict], out: Path, labels: bool = True) -> Path:
+    """A Cornell tree at ``out`` of the images in ``rows`` (files linked), with a ``z.txt`` of object ids."""
+    from pix2grasp.datasets.cornell import write_object_ids
+    from pix2grasp.datasets.files import link_or_copy
+
+    src = next(p.parent for p in sorted(Path(data).rglob("pcd*r.png")))
+    for r in rows:
+        for suffix in ("r.png", "d.tiff") + (("cpos.txt", "cneg.txt") if labels else ()):
+            f = src / f"{r['image_id']}{suffix}"
+            if f.is_file() and not (out / "01" / f.name).exists():
+                link_or_copy(f, out / "01" / f.name)
+    write_object_ids(out, {r["image_id"]: r["object_id"] for r in rows})
+    return out
+
+
+def routing_accuracy(data: Path, rows: list[dict]) -> dict:
+    """The routing rule on each whole image against the hand labels, per label and overall."""
+    from pix2grasp.annotator.routing import route
+    from pix2grasp.datasets.images import read_rgb
+    from pix2grasp.datasets.objects import object_mask, object_shape
+
+    src = next(p.parent for p in sorted(Path(data).rglob("pcd*r.png")))
+    got = {r["image_id"]: route(object_shape(object_mask(read_rgb(src / f"{r['image_id']}r.png"))))[0]
+           for r in rows}
+    out = {"all": float(np.mean([got[r["image_id"]] == r["shape"] for r in rows]))}
+    for kind in ("regular", "irregular"):
+        sel = [r for r in rows if r["shape"] == kind]
+        out[kind] = float(np.mean([got[r["image_id"]] == kind for r in sel]))
+        out[f"{kind}_images"] = len(sel)
+    out["wrong"] = sorted(r["image_id"] for r in rows if got[r["image_id"]] != r["shape"])
+    return out
+
+
+def pretrain(out: Path, scenes: int, steps: int, base, look: str = "plain") -> Path:
+    """A model trained on synthetic ``cornell``-camera scenes, for ``init``; shared by every fold."""
+    from pix2grasp.annotator.scoring import grasp_scores
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
+    from pix2grasp.generators.pix2pix.training import train
+    from pix2grasp.generators.scenes.render import generate_scenes
+
+    tag = f"{scenes}" + ("" if look == "plain" else f"_{look}")
+    run = out / f"pretrain_{tag}_{steps}"
+    if not (run / "latest.pt").is_file():
+        if not (out / f"scenes_{tag}" / "objects.parquet").is_file():
+            generate_scenes(out / f"scenes_{tag}", scenes, seed=11, camera="cornell", workers=2, look=look,
+                            progress=False)
+        pairs = out / f"scenes_{tag}_pairs_{base.size}"
+        if not (pairs / "pairs.parquet").is_file():
+            make_pairs(out / f"scenes_{tag}", pairs, size=base.size, crop="object", crop_size=base.crop_size,
+                       split="object", val_fraction=0.1, seed=0, progress=False)
+        train(pairs, run, replace(base, steps=steps), device="cpu", resume=True, score_fn=grasp_scores,
+              progress=False)
+    return run / "latest.pt"
+
+
+def _train_seconds(run: Path) -> float:
+    """Seconds a run trained for (its last metrics row: training and validation, not scene rendering)."""
+    import pyarrow.parquet as pq
+
+    return float(pq.read_table(run / "metrics.parquet", columns=["seconds"]).column("seconds").to_pylist()[-1])
+
+
+def score(annotations: Path, gt: Path, pix2pix_only: bool) -> tuple[float, dict]:
+    """Accuracy of an annotate run on ``gt``; with ``pix2pix_only`` the fallback's labels count as missing."""
+    import pyarrow as pa
+
+    from pix2grasp.datasets.convert import evaluate
+    from pix2grasp.datasets.problems import Problems
+    from pix2grasp.datasets.tables import read_table
+
+    table = read_table(annotations / "annotations.parquet")
+    if pix2pix_only:
+        table = table.filter(pa.array(np.array(table.column("source").to_pylist()) == "pix2pix"))
+    result, _ = evaluate(table, gt, problems=Problems(echo=None))
+    return result.accuracy, dict(zip(result.image_id.tolist(), result.correct.tolist()))
+
+
+def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict], fold: str) -> dict:
+    """Train on the other folds, annotate and score the held-out one."""
+    from pix2grasp.annotator.annotate import annotate, write_baseline
+    from pix2grasp.annotator.scoring import grasp_scores
+    from pix2grasp.datasets.convert import evaluate
+    from pix2grasp.datasets.problems import Problems
+    from pix2grasp.generators.pix2pix.config import TrainConfig
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
+    from pix2grasp.generators.pix2pix.training import load_checkpoint, train
+
+    train_rows = [r for r in objects if r["fold"] != fold]
+    held_rows = [r for r in objects if r["fold"] == fold]
+    base = out / "data" / f"fold{fold}"
+    train_tree = link_tree(data, train_rows, base / "train")
+    held = link_tree(data, held_rows, base / "held")
+    p = recipe["pairs"]
+    pairs = base / f"pairs_{p['crop_size']}_{p['size']}"
+    if not (pairs / "pairs.parquet").is_file():
+        make_pairs(train_tree, pairs, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
+                   val_fraction=0.2, seed=0, progress=False)
+    cfg = TrainConfig(**{**BUDGET, **recipe["train"]})
+    trained_as = json.dumps([p, recipe["train"], recipe.get("pretrain")], sort_keys=True)
+    run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
+    work = out / name.replace(" ", "_") / f"fold{fold}"
+    if "pretrain" in recipe:
+        cfg = replace(cfg, init=str(pretrain(out, base=replace(cfg, crop_size=p["crop_size"], size=p["size"]),
+                                              **recipe["pretrain"])))
+    train(pairs, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
+    (run.parent / "recipe.json").write_text(trained_as)
+    model = run / "best.pt"
+    row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": str(run),
+           "train_minutes": round((_train_seconds(run) + (_train_seconds(Path(cfg.init).parent) if cfg.init else 0))
+                                  / 60, 1),
+           "best_step": int(load_checkpoint(model)["step"])}
+    options = recipe.get("annotate", {})
+    for tag, kw in (("alone", dict(route_mode="auto")), ("fallback", dict(route_mode="auto", fallback="geometric")),
+                    ("translate", dict(route_mode="translate")), ("keep", dict(route_mode="keep")),
+                    ("latest", dict(route_mode="auto"))):
+        dest = work / f"annotate_{tag}"
+        annotate(run / "latest.pt" if tag == "latest" else model, held, dest, device="cpu", progress=False,
+                 problems=Problems(echo=None), **options, **kw)
+        row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag != "fallback")
+    state_cfg = TrainConfig.from_dict(load_checkpoint(model)["config"])
+    write_baseline(sorted((held / "01").glob("*r.png")), work / "baseline",
+                   plate=state_cfg.median_h * state_cfg.crop_size / state_cfg.size)
+    result = evaluate(work / "baseline", held, problems=Problems(echo=None))[0]
+    row["baseline"], row["baseline_correct"] = result.accuracy, dict(zip(result.image_id.tolist(),
+                                                                           result.correct.tolist()))
+    return row
+
+
+def by_shape(rows: list[dict], objects: list[dict]) -> dict:
+    """Accuracy of each route and the baseline over all folds' images, per hand-labelled shape."""
+    shape = {o["image_id"]: o["shape"] for o in objects}
+    out = {}
+    for tag in ("alone", "translate", "keep", "baseline"):
+        correct = {k: v for r in rows for k, v in r[tag + "_correct"].items()}
+        for kind in ("regular", "irregular"):
+            sel = [v for k, v in correct.items() if shape.get(k) == kind]
+            out[f"{tag}_{kind}"] = float(np.mean(sel)) if sel else float("nan")
+        out[f"{tag}_all"] = float(np.mean(list(correct.values())))
+    return out
+
+
+def summarise(rows: list[dict]) -> dict:
+    """Mean and worst fold of each score, and the worst fold's margin over the baseline."""
+    s = {"recipe": rows[0]["recipe"], "folds": len(rows), "train_minutes_max": max(r["train_minutes"] for r in rows)}
+    for k in ("alone", "fallback", "translate", "keep", "latest", "baseline"):
+        s[k] = float(np.mean([r.get(k, np.nan) for r in rows]))
+        s[k + "_worst"] = float(min(r.get(k, np.nan) for r in rows))
+    s["margin_worst"] = float(min(r["alone"] - r["baseline"] for r in rows))
+    return s
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", type=Path, required=True, help="The Cornell sample (pcd0100-pcd0159).")
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--recipes", nargs="*", default=["region sizes-as-drawn"], choices=list(RECIPES))
+    ap.add_argument("--steps", type=int, help="Override the training steps of every recipe.")
+    ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
+    args = ap.parse_args()
+    import torch
+
+    torch.set_num_threads(2)
+    objects = read_objects()
+    args.out.mkdir(parents=True, exist_ok=True)
+    r = routing_accuracy(args.data, objects)
+    print(f"routing (whole image, hand labels): {r['all']:.1%} overall; regular {r['regular']:.1%} "
+          f"of {r['regular_images']}, irregular {r['irregular']:.1%} of {r['irregular_images']}; "
+          f"wrong: {' '.join(r['wrong'])}", flush=True)
+    results = args.out / "results.jsonl"
+    done = [json.loads(line) for line in results.read_text().splitlines()] if results.is_file() else []
+    folds = sorted({o["fold"] for o in objects})
+    print(f"{'recipe':24s} {'alone':>14s} {'+fallback':>14s} {'translate':>10s} {'keep':>7s} "
+          f"{'latest.pt':>14s} {'baseline':>14s} {'margin min':>10s} {'train min':>9s}")
+    table = []
+    for name in args.recipes:
+        recipe = RECIPES[name] if args.steps is None else {**RECIPES[name],
+                                                          "train": {**RECIPES[name]["train"], "steps": args.steps}}
+        tag = name if args.steps is None else f"{name}@{args.steps}"
+        rows = []
+        for fold in folds:
+            row = next((d for d in done if d["recipe"] == tag and d["fold"] == fold), None)
+            if row is None:
+                row = run_fold(args.data, args.out, tag, recipe, objects, fold)
+                with results.open("a") as f:
+                    f.write(json.dumps(row) + "\n")
+            rows.append(row)
+        s = summarise(rows)
+        print(f"{tag:24s} {s['alone']:6.1%} ({s['alone_worst']:5.1%}) {s['fallback']:6.1%} ({s['fallback_worst']:5.1%}) "
+              f"{s['translate']:10.1%} {s['keep']:7.1%} {s['latest']:6.1%} ({s['latest_worst']:5.1%}) "
+              f"{s['baseline']:6.1%} ({s['baseline_worst']:5.1%}) "
+              f"{s['margin_worst']:+10.1%} {s['train_minutes_max']:9.1f}", flush=True)
+        b = by_shape(rows, objects)
+        print("    per shape (all folds): " + "; ".join(
+            f"{k if k != 'alone' else 'auto'} regular {b[k + '_regular']:.1%} irregular {b[k + '_irregular']:.1%}"
+            for k in ("alone", "translate", "keep", "baseline")), flush=True)
+        table.append(f"| {tag} | {s['alone']:.1%} ({s['alone_worst']:.1%}) | {s['fallback']:.1%} | "
+                     f"{s['translate']:.1%} | {s['keep']:.1%} | {s['latest']:.1%} ({s['latest_worst']:.1%}) | "
+                     f"{s['baseline']:.1%} ({s['baseline_worst']:.1%}) | {s['train_minutes_max']:.1f} |")
+    if args.markdown:
+        print("| recipe | Pix2Pix alone | + fallback | `--route translate` | `--route keep` | final weights | "
+              "baseline | train min |\n|---|---|---|---|---|---|---|---|\n" + "\n".join(table))
+
+
+if __name__ == "__main__":
+    main()
