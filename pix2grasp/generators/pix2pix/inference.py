@@ -20,7 +20,7 @@ from ...datasets.objects import object_mask
 from ...datasets.problems import InputError, Problems
 from ...datasets.tables import write_table
 from ...datasets.drawing import RectangleStyle
-from .pairs import crop_for
+from .pairs import crop_for, stack_inputs
 from .bundle import bundled_model
 from .config import TrainConfig
 from .tensors import to_tensor
@@ -78,9 +78,8 @@ class Pix2PixModel:
         """
         crop = self.crop(image)
         a = crop.apply(image)
-        extra = ([crop.apply(object_mask(image).astype(np.uint8) * 255)] if self.config.mask_channel else []) + \
-            ([depth_channel(depth, crop)] if self.config.depth_channel else [])
-        net = np.concatenate([a, np.stack(extra, axis=2)], axis=2) if extra else a
+        mask = crop.apply(object_mask(image).astype(np.uint8) * 255) if self.config.mask_channel else None
+        net = stack_inputs(a, mask, depth_channel(depth, crop) if self.config.depth_channel else None)
         return crop, a, net
 
     def read_batch(self, files, problems: Problems, depth_dir=None):

@@ -41,7 +41,7 @@ from ...datasets.splits import image_wise_split, object_wise_split
 from ...datasets.tables import write_table
 from .views import view_image, view_matrix
 
-__all__ = ["CROP_POLICIES", "PairData", "crop_for", "make_pairs", "nearest_to_centre"]
+__all__ = ["CROP_POLICIES", "PairData", "crop_for", "make_pairs", "nearest_to_centre", "stack_inputs"]
 
 CROP_POLICIES = ("object", "center", "labels")
 
@@ -78,6 +78,31 @@ def crop_for(image: np.ndarray, policy: str, crop_size: int, out_size: int, rect
     elif policy != "center":
         raise ValueError(f"unknown crop policy {policy!r}; choose from {', '.join(CROP_POLICIES)}")
     return SquareCrop.centred(centre, crop_size, out_size)
+
+
+def stack_inputs(rgb: np.ndarray, mask: np.ndarray | None = None, depth: np.ndarray | None = None) -> np.ndarray:
+    """The generator's input: RGB, then the object mask, then the depth channel, each where given.
+
+    The one place the channel order is fixed, for training and inference alike.
+
+    Parameters
+    ----------
+    rgb : ndarray, shape (..., S, S, 3), uint8
+    mask, depth : ndarray, shape (..., S, S), uint8, optional
+
+    Returns
+    -------
+    ndarray, shape (..., S, S, C), uint8
+        ``C`` = 3 plus one per channel given.
+
+    Examples
+    --------
+    >>> a = np.zeros((4, 4, 3), np.uint8)
+    >>> stack_inputs(a).shape, stack_inputs(a, depth=np.zeros((4, 4), np.uint8)).shape
+    ((4, 4, 3), (4, 4, 4))
+    """
+    extra = [c for c in (mask, depth) if c is not None]
+    return np.concatenate([rgb, np.stack(extra, axis=-1)], axis=-1) if extra else rgb
 
 
 def nearest_to_centre(corners: np.ndarray) -> int:
@@ -278,9 +303,7 @@ class PairData:
             out["targets"].append(np.stack([draw_rectangles(a, r[None], style) for r in rects]))
             if regions:
                 out["regions"].append(np.stack([fill_rectangles((s, s), r[None])[..., None] for r in rects]))
-            extra = ([m] if mask_channel else []) + ([d] if depth_channel else [])
-            if extra:
-                a = np.concatenate([a, np.stack(extra, axis=2)], axis=2)
+            a = stack_inputs(a, m if mask_channel else None, d if depth_channel else None)
             out["a"].append(np.ascontiguousarray(a))
         batch = {"a": np.stack(out["a"]), "targets": np.stack(out["targets"])}
         if regions:
@@ -296,5 +319,5 @@ class PairData:
 
     def inputs(self, index, mask_channel: bool, depth_channel: bool = False) -> np.ndarray:
         """Un-augmented A (with the mask, then the depth channel, when asked), (N, S, S, C) uint8."""
-        extra = ([self.mask[index]] if mask_channel else []) + ([self.depth[index]] if depth_channel else [])
-        return np.concatenate([self.A[index], np.stack(extra, axis=3)], axis=3) if extra else self.A[index]
+        return stack_inputs(self.A[index], self.mask[index] if mask_channel else None,
+                            self.depth[index] if depth_channel else None)
