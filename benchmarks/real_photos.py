@@ -150,7 +150,11 @@ def score(annotations: Path, gt: Path, pix2pix_only: bool) -> tuple[float, dict]
     table = read_table(annotations / "annotations.parquet")
     if pix2pix_only:
         table = table.filter(pa.array(np.array(table.column("source").to_pylist()) == "pix2pix"))
-    result, _ = evaluate(table, gt, problems=Problems(echo=None))
+    return per_image(evaluate(table, gt, problems=Problems(echo=None))[0])
+
+
+def per_image(result) -> tuple[float, dict]:
+    """An evaluation's accuracy and each image's verdict."""
     return result.accuracy, dict(zip(result.image_id.tolist(), result.correct.tolist()))
 
 
@@ -184,10 +188,11 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     train(pairs, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
     (run.parent / "recipe.json").write_text(trained_as)
     model = run / "best.pt"
+    best = load_checkpoint(model)
     row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": str(run),
            "train_minutes": round((_train_seconds(run) + (_train_seconds(Path(cfg.init).parent) if cfg.init else 0))
                                   / 60, 1),
-           "best_step": int(load_checkpoint(model)["step"])}
+           "best_step": int(best["step"])}
     options = recipe.get("annotate", {})
     for tag, kw in (("alone", dict(route_mode="auto")), ("fallback", dict(route_mode="auto", fallback="geometric")),
                     ("translate", dict(route_mode="translate")), ("keep", dict(route_mode="keep")),
@@ -196,12 +201,10 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         annotate(run / "latest.pt" if tag == "latest" else model, held, dest, device="cpu", progress=False,
                  problems=Problems(echo=None), **options, **kw)
         row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag != "fallback")
-    state_cfg = TrainConfig.from_dict(load_checkpoint(model)["config"])
     write_baseline(sorted((held / "01").glob("*r.png")), work / "baseline",
-                   plate=state_cfg.median_h * state_cfg.crop_size / state_cfg.size)
-    result = evaluate(work / "baseline", held, problems=Problems(echo=None))[0]
-    row["baseline"], row["baseline_correct"] = result.accuracy, dict(zip(result.image_id.tolist(),
-                                                                           result.correct.tolist()))
+                   plate=TrainConfig.from_dict(best["config"]).median_plate_px)
+    row["baseline"], row["baseline_correct"] = per_image(evaluate(work / "baseline", held,
+                                                                  problems=Problems(echo=None))[0])
     return row
 
 

@@ -45,6 +45,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     out : Path
     """
     from .annotator.scoring import grasp_scores
+    from .datasets.images import list_images
     from .generators.pix2pix.bundle import BUNDLED_MODEL, export_generator
     from .generators.pix2pix.config import TrainConfig
     from .generators.pix2pix.pairs import make_pairs
@@ -75,7 +76,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
                      if k not in ("style", "median_h", "median_w", "init", "size", "crop", "crop_size")}
     provenance = {
         "data": f"{r['scenes']} synthetic 'cornell'-camera scenes (seed {r['scene_seed']}, look {r['look']!r}), then "
-                f"{_count_images(real)} real Cornell images ({Path(real).resolve().name})",
+                f"{len(list_images(real))} real Cornell images ({Path(real).resolve().name})",
         "steps": f"{r['pretrain_steps']} pre-training + {r['steps']} fine-tuning, final weights",
         "recipe": f"train defaults {recipe_fields}; pairs: object crops of {r['crop_size']} px at {r['size']} px",
         "command": "make model",
@@ -85,12 +86,6 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     }
     return export_generator(work / "finetune" / "latest.pt", out, provenance=provenance,
                             annotate_defaults={"refine_mode": r["refine_mode"]})
-
-
-def _count_images(folder) -> int:
-    from .datasets.images import list_images
-
-    return len(list_images(folder))
 
 
 def main(argv=None) -> None:

@@ -77,7 +77,8 @@ def _evaluate_demo(out: Path, held: Path, checkpoint, test_ids, by_id, problems)
     from .annotator.annotate import write_baseline
     from .datasets.convert import evaluate
     from .datasets.tables import read_table
-    from .generators.pix2pix.inference import Pix2PixModel
+    from .generators.pix2pix.config import TrainConfig
+    from .generators.pix2pix.training import load_checkpoint
 
     table = read_table(out / "annotate" / "annotations.parquet")
     result, breakdown = evaluate(table, held, problems=problems)
@@ -85,9 +86,8 @@ def _evaluate_demo(out: Path, held: Path, checkpoint, test_ids, by_id, problems)
     own = table.filter(pa.array(np.array(table.column("source").to_pylist()) == "pix2pix"))
     alone, alone_break = evaluate(own, held, problems=problems)
     base_dir = out / "baseline"
-    model = Pix2PixModel(checkpoint, "cpu")
-    plate = model.config.median_h * model.config.crop_size / model.config.size
-    write_baseline([by_id[i].image_path for i in test_ids], base_dir, plate=plate)
+    config = TrainConfig.from_dict(load_checkpoint(checkpoint)["config"])
+    write_baseline([by_id[i].image_path for i in test_ids], base_dir, plate=config.median_plate_px)
     base, base_break = evaluate(base_dir, held, problems=problems)
     return {"accuracy": result.accuracy, "images": result.images, "correct": result.n_correct,
             "missing": result.missing, "by_category": breakdown.get("category", {}),

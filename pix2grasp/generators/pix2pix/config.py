@@ -112,6 +112,11 @@ class TrainConfig:
         """The default of a field."""
         return getattr(cls(), name)
 
+    @property
+    def median_plate_px(self) -> float:
+        """The training rectangles' median plate size in source-image pixels (``median_h`` is in crop pixels)."""
+        return self.median_h * self.crop_size / self.size
+
     def with_pairs(self, meta: dict, median_h: float, median_w: float) -> "TrainConfig":
         """This config with the crop, size and style of a pairs folder and its rectangles' medians."""
         return replace(self, size=int(meta["size"]), crop=meta["crop"], crop_size=int(meta["crop_size"]),

@@ -52,9 +52,7 @@ class Pix2PixModel:
 
     def __init__(self, checkpoint=None, device: str = "auto"):
         self.device = resolve_device(device)
-        checkpoint = bundled_model() if checkpoint is None else checkpoint
-        self.path = Path(checkpoint)
-        state = load_checkpoint(checkpoint, map_location=self.device)
+        state = load_checkpoint(bundled_model() if checkpoint is None else checkpoint, map_location=self.device)
         self.config = TrainConfig.from_dict(state["config"])
         self.style = RectangleStyle.from_dict(self.config.style)
         self.G, _ = build_models(self.config, self.device)
