@@ -47,25 +47,26 @@ OBJECTS = HERE / "cornell_objects.csv"
 
 # Each recipe: pairs options, train options (over BUDGET), an optional synthetic pre-training, and annotate
 # options. Recipes that train alike share their runs (``OUT/runs/<digest>``): an annotate option costs no training.
+# ``refine`` is a training option: validation, and so ``best.pt``, scores the sizes annotate will give.
 _PAIRS = dict(crop_size=200, size=128)
+_MEDIANS = dict(head="region", refine="fixed")
+_PRETRAIN = dict(scenes=400, steps=1500)
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
-    "region": dict(pairs=_PAIRS, train=dict(head="region")),
-    "region sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(refine_mode="none")),
-    "region pretrained": dict(pairs=_PAIRS, train=dict(head="region"), pretrain=dict(scenes=400, steps=1500)),
-    "region pretrained sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region"),
-                                             pretrain=dict(scenes=400, steps=1500), annotate=dict(refine_mode="none")),
+    "region": dict(pairs=_PAIRS, train=_MEDIANS),
+    "region sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region")),
+    "region sizes-measured": dict(pairs=_PAIRS, train=dict(head="region", refine="measured")),
+    "region pretrained": dict(pairs=_PAIRS, train=_MEDIANS, pretrain=_PRETRAIN),
+    "region pretrained sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region"), pretrain=_PRETRAIN),
     "region photo-pretrained sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region"),
-                                                   pretrain=dict(scenes=400, steps=1500, look="photo"),
-                                                   annotate=dict(refine_mode="none")),
-    "region rotate sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", rotate=True),
-                                         annotate=dict(refine_mode="none")),
-    "region depth sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", depth_channel=True),
-                                        annotate=dict(refine_mode="none")),
-    "region ngf32 sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", ngf=32),
-                                        annotate=dict(refine_mode="none")),
-    "region 256px sizes-as-drawn": dict(pairs=dict(crop_size=300, size=256), train=dict(head="region", batch_size=2),
-                                        annotate=dict(refine_mode="none")),
+                                                   pretrain={**_PRETRAIN, "look": "photo"}),
+    "region rotate sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", rotate=True)),
+    "region depth sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", depth_channel=True)),
+    "region ngf32 sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", ngf=32)),
+    "region 256px sizes-as-drawn": dict(pairs=dict(crop_size=300, size=256), train=dict(head="region", batch_size=2)),
+    # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
+    "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
+    "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
 }
 #: The budget every recipe trains with, unless it sets its own.
 BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64)

@@ -5,8 +5,10 @@ camera, with the ``photo`` look of real Cornell frames, are made and paired;
 a generator with ``train``'s default recipe is pre-trained on them, then
 fine-tuned (``init``: weights only, a new optimiser and schedule) on the
 pairs of a real Cornell folder, and its final weights are exported in fp16
-with their provenance and ``annotate --refine none`` as the model's default
-(:func:`~pix2grasp.generators.pix2pix.bundle.export_generator`). Only the
+with their provenance
+(:func:`~pix2grasp.generators.pix2pix.bundle.export_generator`); like every
+model of ``train``'s defaults it labels with the sizes it draws (``refine``
+``none``). Only the
 weights go into the package, never the images.
 """
 
@@ -19,8 +21,7 @@ from pathlib import Path
 __all__ = ["BUNDLE_RECIPE", "make_bundled_model"]
 
 #: Sizes of the bundled model's recipe: the scenes and steps of both stages, and the pairs' crop.
-BUNDLE_RECIPE = dict(scenes=400, scene_seed=11, look="photo", pretrain_steps=1500, steps=2000, crop_size=200, size=128,
-                     refine_mode="none")
+BUNDLE_RECIPE = dict(scenes=400, scene_seed=11, look="photo", pretrain_steps=1500, steps=2000, crop_size=200, size=128)
 
 
 def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = True, echo=print,
@@ -82,10 +83,8 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
         "command": "make model",
         "train_seconds": round(sum(float(load_checkpoint(run / "latest.pt")["metrics"].get("seconds", 0))
                                    for run in (work / "pretrain", work / "finetune"))),
-        "annotate": f"--refine {r['refine_mode']} by default (the sizes it draws: best on real photos)",
     }
-    return export_generator(work / "finetune" / "latest.pt", out, provenance=provenance,
-                            annotate_defaults={"refine_mode": r["refine_mode"]})
+    return export_generator(work / "finetune" / "latest.pt", out, provenance=provenance)
 
 
 def main(argv=None) -> None:

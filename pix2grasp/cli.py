@@ -10,7 +10,7 @@ import sys
 import click
 
 from .datasets.problems import InputError, Problems
-from .generators.pix2pix.config import HEADS, PAPER, PAPER_SCALE, RECIPE_FIELDS, TrainConfig
+from .generators.pix2pix.config import HEADS, PAPER, PAPER_SCALE, RECIPE_FIELDS, REFINES, TrainConfig
 
 
 def _library_call(command):
@@ -244,6 +244,7 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("best_of")
 @_config_option("rotate", "--rotate/--no-rotate")
 @_config_option("val_views")
+@_config_option("refine", type=click.Choice(REFINES))
 @_config_option("amp", "--amp/--no-amp")
 @_config_option("seed")
 @_config_option("init", type=click.Path())
@@ -300,7 +301,8 @@ def info(checkpoint, as_json):
     click.echo(f"sha256 {s['sha256']}")
     click.echo(f"recipe: head {c['head']}, mask channel {c['mask_channel']}, depth channel "
                f"{c.get('depth_channel', False)}, edge weight {c['edge_weight']}, best-of {c['best_of']}, "
-               f"L1 x {c['lambda_l1']}, ngf {c['ngf']}, ndf {c['ndf']}, patch {c['patch']}")
+               f"L1 x {c['lambda_l1']}, ngf {c['ngf']}, ndf {c['ndf']}, patch {c['patch']}, "
+               f"refine {TrainConfig.from_dict(c).refine}")
     click.echo(f"input: {c['size']} px from {c['crop']} crops of {c['crop_size']} px; medians h {c['median_h']:.1f}, "
                f"w {c['median_w']:.1f} px" + (f"; started from {c['init']}" if c.get("init") else ""))
     m = s["metrics"]
@@ -363,10 +365,10 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--route", "route_mode", type=click.Choice(["auto", "translate", "keep"]), default="auto",
               show_default=True, help="'auto': move the label to the centroid of regular, solid objects (the paper's "
                                       "translation module); 'translate': always; 'keep': never.")
-@click.option("--refine", "refine_mode", type=click.Choice(["fixed", "measured", "none"]), default=None,
+@click.option("--refine", "refine_mode", type=click.Choice(REFINES), default=None,
               help="'fixed': plate size and opening from the training medians; 'measured': opening from the object "
                    "mask across the grasp; 'none': the sizes as generated (best on real photos). Default: the "
-                   "model's own choice (the bundled model: none), else fixed.")
+                   "model's own (train --refine; the bundled model's: none).")
 @click.option("--fallback", type=click.Choice(["none", "geometric"]), default="none", show_default=True,
               help="An image with no usable generated rectangle gets the geometric baseline (centroid, minor axis).")
 @click.option("--overlays", is_flag=True, help="Overlay PNGs and an HTML contact sheet.")

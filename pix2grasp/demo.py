@@ -144,7 +144,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
                                               progress=progress))
     if checkpoint is None:
         tcfg = TrainConfig(steps=cfg.steps, save_every=cfg.save_every, patch=70, ngf=cfg.ngf, ndf=cfg.ndf,
-                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed)
+                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed, refine="fixed")
         stage("train", lambda: train(out / "pairs", out / "run", tcfg, device="auto", resume=True,
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"

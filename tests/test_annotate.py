@@ -168,6 +168,11 @@ def test_validation_scores_a_known_case_exactly(tiny_pairs):
     turned = params_to_corners(np.column_stack([p[:, :2], p[:, 2] + np.pi / 2, p[:, 3:]]))
     wrong = grasp_scores(np.stack([draw_rectangles(val.A[i], turned[i][None], style) for i in index]), val, index, cfg)
     assert wrong["accuracy_raw"] == 0.0 and wrong["accuracy_refined"] == 0.0 and wrong["accuracy"] == 0.0
+    # "accuracy" (what best.pt follows) sizes the labels as the model's refine says: with 1-px medians,
+    # fixed sizes match nothing, while the sizes as drawn keep the right rectangles.
+    tiny = {mode: grasp_scores(drawn, val, index, TrainConfig(refine=mode).with_pairs(val.meta, 1.0, 1.0))
+            for mode in ("fixed", "none")}
+    assert tiny["fixed"]["accuracy"] == 0.0 < tiny["none"]["accuracy"]
     # Validation's pipeline accuracy is label_image's: the same labels, scored the same way.
     assert 0.0 <= right["baseline_accuracy"] <= 1.0 and right["accuracy"] >= wrong["accuracy"]
 
@@ -181,7 +186,7 @@ def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp
     p = state["provenance"]
     assert weights_digest(state["generator"]) == p["weights_sha256"]  # the weights are the ones recorded
     assert {"data", "steps", "recipe", "package_version", "command"} <= set(p)
-    assert state["annotate"] == {"refine_mode": "none"}  # sizes as drawn: best on real photos
+    assert TrainConfig.from_dict(state["config"]).refine == "none"  # sizes as drawn: best on real photos
     info = CliRunner().invoke(main, ["info"])
     assert info.exit_code == 0 and p["weights_sha256"] in info.output and f"data: {p['data']}" in info.output
     images = tmp_path / "images"

@@ -312,8 +312,9 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
         ``samples * views`` outputs vote.
     route_mode : {'auto', 'translate', 'keep'}
     refine_mode : {'fixed', 'measured', 'none'}, optional
-        Default: the model's recorded choice (the bundled model: ``none``, the
-        sizes as drawn, best on real photos), else ``fixed``.
+        Default: the model's own (``TrainConfig.refine``, what its validation
+        scored; ``train``'s default and the bundled model: ``none``, the sizes
+        as drawn, best on real photos).
     overlays : bool
         Write ``OUT/overlays/<name>_overlay.png`` and ``OUT/index.html``.
     shard : (i, n)
@@ -351,7 +352,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     files = take_shard(every, shard)
     model = Pix2PixModel(checkpoint, device)
     cfg = model.config
-    refine_mode = refine_mode or model.annotate_defaults.get("refine_mode", "fixed")
+    refine_mode = refine_mode or cfg.refine
     done_dir = out / ".done"
     todo = [f for f in files if not (done_dir / f"{names[f]}.json").is_file()]
     t0 = time.perf_counter()

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..datasets.geometry import H, THETA, W, wrap_angle
 from ..datasets.objects import ObjectShape
+from ..generators.pix2pix.config import REFINES
 
 __all__ = ["route", "translate_to_centroid", "refine", "geometric_grasp", "ROUTES"]
 
@@ -86,8 +87,8 @@ def refine(params, mode: str = "fixed", h: float | None = None, w: float | None 
         if w is not None:
             p[:, W] = w
         return p
-    if mode != "measured":
-        raise ValueError(f"refine mode must be 'fixed', 'measured' or 'none', got {mode!r}")
+    if mode not in REFINES:
+        raise ValueError(f"refine mode must be one of {', '.join(REFINES)}, got {mode!r}")
     if mask is None or not np.any(mask):
         return p
     if h is not None:

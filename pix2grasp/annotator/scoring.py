@@ -6,7 +6,8 @@ metric against every ground-truth positive of that image:
 
 * ``accuracy`` - what ``annotate`` writes: the crops go through
   :func:`~.annotate.label_image` (vote, route, move regular objects to the
-  centroid, refine) with the crop's own object mask, and its first label is scored;
+  centroid, refine as the model's ``refine`` says) with the crop's own object
+  mask, and its first label is scored: ``best.pt`` follows it;
 * ``accuracy_raw`` - the voted rectangle as drawn (a rejected extraction counts wrong);
 * ``accuracy_refined`` - its h and w set to the training medians, its
   position and angle the generator's own; with ``accuracy`` it separates
@@ -68,7 +69,8 @@ def grasp_scores(fake: np.ndarray, val, index, cfg, filled: bool = True) -> dict
         gt_ids += [image_id] * len(g)
         # label_image in the crop's own frame, with the crop's mask: the annotator's path, at validation's cost.
         frame = SquareCrop(0, 0, val.size, val.size)
-        common = dict(median_h=cfg.median_h, median_w=cfg.median_w, mask=val.mask[i] > 127, max_labels=1)
+        common = dict(median_h=cfg.median_h, median_w=cfg.median_w, mask=val.mask[i] > 127, max_labels=1,
+                      refine_mode=cfg.refine)
         labels = [lab for lab in label_image(val.A[i], list(fake[k]), style, frame, filled=filled, **common) if lab.ok]
         if labels:
             voted = labels[0].voted[None]

@@ -53,7 +53,7 @@ def weights_digest(generator: dict) -> str:
     return h.hexdigest()
 
 
-def export_generator(checkpoint, out, *, provenance: dict, annotate_defaults: dict | None = None) -> Path:
+def export_generator(checkpoint, out, *, provenance: dict) -> Path:
     """Write a checkpoint's generator alone, in fp16, with its provenance.
 
     Parameters
@@ -66,9 +66,6 @@ def export_generator(checkpoint, out, *, provenance: dict, annotate_defaults: di
         JSON-able facts about the model: data, steps, recipe, command. The
         package version, the source checkpoint's step and ``weights_sha256``
         are added.
-    annotate_defaults : dict, optional
-        ``annotate`` options this model is best used with where the caller gives
-        none (``{"refine_mode": "none"}``: the sizes it draws, for real photos).
 
     Returns
     -------
@@ -81,7 +78,6 @@ def export_generator(checkpoint, out, *, provenance: dict, annotate_defaults: di
     # ``init`` is a path on the training machine; the provenance says what the run started from.
     slim = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": int(state["step"]),
             "config": {**state["config"], "init": ""}, "generator": generator, "metrics": state.get("metrics", {}),
-            "annotate": dict(annotate_defaults or {}),
             "provenance": {**provenance, "package_version": __version__, "step": int(state["step"]),
                            "weights_sha256": weights_digest(generator)}}
     return save_checkpoint(out, slim)

@@ -5,10 +5,11 @@ of ``benchmarks/real_photos.py`` (object-wise cross-validation on real
 Cornell photographs) at CPU scale: the region head (the rectangle's region,
 drawn as its outline), the object mask as a fourth input channel, extra L1
 weight on the rectangle's pixels, the best-of-6 L1 loss and L1 x 1000, with
-a small generator (ngf 16, ndf 16), batches of 4 and 2,000 steps.
+a small generator (ngf 16, ndf 16), batches of 4 and 2,000 steps, and the
+rectangles' sizes as the generator draws them (``refine='none'``).
 ``TrainConfig.paper()`` is the paper's exact recipe (``train --paper``): the
-U-Net's own image output, RGB input, plain L1 x 100 against one target
-(:data:`PAPER`, the fields an explicit flag must not contradict), at the
+U-Net's own image output, RGB input, plain L1 x 100 against one target,
+sizes fixed to the training medians (:data:`PAPER`, the fields an explicit flag must not contradict), at the
 paper's scale (:data:`PAPER_SCALE`: ngf 64, batch 1, 100K steps, which
 explicit flags may change). ``HEADS`` are the generator outputs to choose
 from.
@@ -23,13 +24,16 @@ from dataclasses import dataclass, field, fields, replace
 
 from ...datasets.drawing import RectangleStyle
 
-__all__ = ["HEADS", "PAPER", "PAPER_SCALE", "RECIPE_FIELDS", "TrainConfig"]
+__all__ = ["HEADS", "PAPER", "PAPER_SCALE", "RECIPE_FIELDS", "REFINES", "TrainConfig"]
 
 HEADS = ("image", "layer", "region")
+#: How a label's plate size h and opening w are set (:func:`pix2grasp.annotator.routing.refine`).
+REFINES = ("fixed", "measured", "none")
 #: The recipe fields: what ``--paper`` sets and an explicit flag must not contradict.
-RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "best_of", "lambda_l1")
+RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "best_of", "lambda_l1", "refine")
 #: The paper's values of the recipe fields.
-PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "best_of": 0, "lambda_l1": 100.0}
+PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "best_of": 0, "lambda_l1": 100.0,
+         "refine": "fixed"}
 #: The paper's scale: what ``--paper`` sets unless a flag says otherwise.
 PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1}
 
@@ -79,6 +83,10 @@ class TrainConfig:
     flip: bool = _opt(True, "Random horizontal flips.")
     rotate: bool = _opt(False, "Random quarter turns on top of the flip (all eight views of the crop in training).")
     val_views: int = _opt(8, "Views of each validation crop that vote, as annotate --views (1-8).")
+    refine: str = _opt("none", "How annotate sizes this model's labels unless told otherwise, and how validation "
+                               "scores them: 'none' (as drawn; best on real photos), 'fixed' (the training "
+                               "medians: the paper's, best on synthetic scenes) or 'measured' (opening from the "
+                               "object mask).")
     seed: int = _opt(0, "Seed of the weights, batches and augmentation.")
     init: str = _opt("", "Start from this checkpoint's weights (G, and D where it fits) with a new optimiser and "
                          "schedule: fine-tuning, e.g. on real pairs after synthetic pre-training.")

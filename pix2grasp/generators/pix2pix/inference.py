@@ -46,8 +46,6 @@ class Pix2PixModel:
     config : TrainConfig
     style : RectangleStyle
         Colours and thickness the model draws with.
-    annotate_defaults : dict
-        ``annotate`` options recorded with an exported model (e.g. ``refine_mode``); empty otherwise.
     """
 
     def __init__(self, checkpoint=None, device: str = "auto"):
@@ -59,7 +57,6 @@ class Pix2PixModel:
         self.G.load_state_dict(state["generator"])
         self.G.eval()
         self.step = int(state["step"])
-        self.annotate_defaults = dict(state.get("annotate") or {})
 
     def crop(self, image: np.ndarray) -> SquareCrop:
         """The crop the model was trained with (``labels`` crops fall back to ``object``: no labels here)."""
