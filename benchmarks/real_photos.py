@@ -18,15 +18,16 @@ the rectangle metric scores them against their Cornell positives. Rows:
   (a validation split of two or three objects chooses ``best.pt``);
 * ``baseline`` - the geometric baseline (centroid, minor axis), no learning;
 
-each as the mean over folds, the worst fold, and the mean of ``alone - baseline``'s
-worst fold. A recipe may pre-train on synthetic ``cornell``-camera scenes and
+each as the mean over folds and the worst fold, with the smallest ``alone - baseline``
+over the folds. A recipe may pre-train on synthetic ``cornell``-camera scenes and
 fine-tune on the real pairs (``init``; ``look="photo"`` scenes made to look like the
-real photos), and may feed depth (``depth_channel``).
+real photos), feed depth (``depth_channel``), and says how labels are sized
+(``refine``: validation scores the sizes annotate will give).
 
 Run (one torch job at a time on a 2-core machine):
 
     python benchmarks/real_photos.py --data ../shared/data/cornell-sample --out /tmp/real
-    python benchmarks/real_photos.py --data DATA --out /tmp/real --recipes default region-256
+    python benchmarks/real_photos.py --data DATA --out /tmp/real --recipes "region 256px sizes-as-drawn" layer
 
 Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds.
 """
