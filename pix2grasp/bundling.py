@@ -6,10 +6,9 @@ a generator with ``train``'s default recipe is pre-trained on them, then
 fine-tuned (``init``: weights only, a new optimiser and schedule) on the
 pairs of a real Cornell folder, and its final weights are exported in fp16
 with their provenance
-(:func:`~pix2grasp.generators.pix2pix.bundle.export_generator`); like every
-model of ``train``'s defaults it labels with the sizes it draws (``refine``
-``none``). Only the
-weights go into the package, never the images.
+(:func:`~pix2grasp.generators.pix2pix.bundle.export_generator`). Like every
+model of ``train``'s defaults it labels with the sizes it draws
+(``refine='none'``). Only the weights go into the package, never the images.
 """
 
 from __future__ import annotations

@@ -296,15 +296,15 @@ def info(checkpoint, as_json):
     if as_json:
         click.echo(json.dumps(s, default=str))
         return
-    c = s["config"]
+    # Through TrainConfig, so fields an older checkpoint lacks read as their defaults.
+    c = TrainConfig.from_dict(s["config"])
     click.echo(f"{s['path']}: step {s['step']}, {s['parameters']:,} generator parameters, {s['megabytes']:.1f} MB")
     click.echo(f"sha256 {s['sha256']}")
-    click.echo(f"recipe: head {c['head']}, mask channel {c['mask_channel']}, depth channel "
-               f"{c.get('depth_channel', False)}, edge weight {c['edge_weight']}, best-of {c['best_of']}, "
-               f"L1 x {c['lambda_l1']}, ngf {c['ngf']}, ndf {c['ndf']}, patch {c['patch']}, "
-               f"refine {TrainConfig.from_dict(c).refine}")
-    click.echo(f"input: {c['size']} px from {c['crop']} crops of {c['crop_size']} px; medians h {c['median_h']:.1f}, "
-               f"w {c['median_w']:.1f} px" + (f"; started from {c['init']}" if c.get("init") else ""))
+    click.echo(f"recipe: head {c.head}, mask channel {c.mask_channel}, depth channel {c.depth_channel}, "
+               f"edge weight {c.edge_weight}, best-of {c.best_of}, L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, "
+               f"patch {c.patch}, refine {c.refine}")
+    click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
+               f"w {c.median_w:.1f} px" + (f"; started from {c.init}" if c.init else ""))
     m = s["metrics"]
     if m:
         click.echo("validation at this step: " + ", ".join(f"{k} {m[k]:.4g}" for k in

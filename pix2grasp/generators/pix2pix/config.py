@@ -9,10 +9,10 @@ a small generator (ngf 16, ndf 16), batches of 4 and 2,000 steps, and the
 rectangles' sizes as the generator draws them (``refine='none'``).
 ``TrainConfig.paper()`` is the paper's exact recipe (``train --paper``): the
 U-Net's own image output, RGB input, plain L1 x 100 against one target,
-sizes fixed to the training medians (:data:`PAPER`, the fields an explicit flag must not contradict), at the
-paper's scale (:data:`PAPER_SCALE`: ngf 64, batch 1, 100K steps, which
-explicit flags may change). ``HEADS`` are the generator outputs to choose
-from.
+sizes fixed to the training medians (:data:`PAPER`, the fields an explicit
+flag must not contradict), at the paper's scale (:data:`PAPER_SCALE`: ngf 64,
+batch 1, 100K steps, which explicit flags may change). ``HEADS`` are the
+generator outputs to choose from.
 
 Each field's ``metadata['help']`` is the help text of its ``train`` option.
 The module is free of torch so the command line reads it without loading torch.
