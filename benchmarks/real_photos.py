@@ -65,6 +65,8 @@ RECIPES = {
     "region depth sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", depth_channel=True)),
     "region ngf32 sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", ngf=32)),
     "region 256px sizes-as-drawn": dict(pairs=dict(crop_size=300, size=256), train=dict(head="region", batch_size=2)),
+    # A moving average of the generator's weights (train --ema) over about the last 500 steps.
+    "region sizes-as-drawn ema": dict(pairs=_PAIRS, train=dict(head="region", ema=0.998)),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),

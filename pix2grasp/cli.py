@@ -245,6 +245,7 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("rotate", "--rotate/--no-rotate")
 @_config_option("val_views")
 @_config_option("refine", type=click.Choice(REFINES))
+@_config_option("ema")
 @_config_option("amp", "--amp/--no-amp")
 @_config_option("seed")
 @_config_option("init", type=click.Path())

@@ -179,6 +179,34 @@ def test_two_process_ddp_on_cpu(tiny_pairs, tmp_path):
     assert all(torch.isfinite(w).all() for w in state["generator"].values() if w.is_floating_point())
 
 
+def test_the_moving_average_of_the_generator_is_what_checkpoints_hand_on(tiny_pairs, tmp_path):
+    from pix2grasp.generators.pix2pix.training import _Models
+
+    m = _Models.build(_cfg(ema=0.9), torch.device("cpu"))
+    before = {k: v.clone() for k, v in m.G_ema.state_dict().items()}
+    with torch.no_grad():
+        for p in m.G.parameters():
+            p.add_(1.0)
+    m.update_average(step=10_000)  # the ramp (1 + step) / (10 + step) is past 0.9: decay 0.9
+    for k, v in m.G_ema.named_parameters():
+        assert torch.allclose(v, 0.9 * before[k] + 0.1 * m.G.state_dict()[k]), k
+    m.update_average(step=0)  # the first step: decay 1 / 10, the average is mostly G
+    name, w = next(m.G_ema.named_parameters())
+    now = m.G.state_dict()[name]
+    assert torch.allclose(w, 0.1 * (0.9 * before[name] + 0.1 * now) + 0.9 * now)
+    # Through train(): the checkpoint's generator is the average, the trained weights ride along, and
+    # resuming continues both exactly.
+    straight = train(tiny_pairs, tmp_path / "a", _cfg(ema=0.5), device="cpu", progress=False)
+    train(tiny_pairs, tmp_path / "b", _cfg(ema=0.5), device="cpu", progress=False, stop_after=3)
+    train(tiny_pairs, tmp_path / "b", _cfg(ema=0.5), device="cpu", progress=False, resume=True)
+    a, b = load_checkpoint(tmp_path / "a" / "latest.pt"), load_checkpoint(tmp_path / "b" / "latest.pt")
+    assert straight["step"] == 6
+    assert any(not torch.equal(a["generator"][k], a["generator_train"][k]) for k in a["generator"])
+    for key in ("generator", "generator_train"):
+        for name, w in a[key].items():
+            assert torch.equal(w, b[key][name]), (key, name)
+
+
 def test_init_takes_the_weights_and_starts_a_new_schedule(tiny_pairs, tmp_path):
     from pix2grasp.generators.pix2pix.training import _Models
 

@@ -87,6 +87,8 @@ class TrainConfig:
                                "scores them: 'none' (as drawn; best on real photos), 'fixed' (the training "
                                "medians: the paper's, best on synthetic scenes) or 'measured' (opening from the "
                                "object mask).")
+    ema: float = _opt(0.0, "Decay per step of a moving average of the generator's weights (e.g. 0.998: about "
+                           "the last 500 steps); validation, best.pt and annotate use the average. 0: off.")
     seed: int = _opt(0, "Seed of the weights, batches and augmentation.")
     init: str = _opt("", "Start from this checkpoint's weights (G, and D where it fits) with a new optimiser and "
                          "schedule: fine-tuning, e.g. on real pairs after synthetic pre-training.")

@@ -11,7 +11,9 @@ into each checkpoint, so ``resume`` continues exactly. A checkpoint is one
 torch file: ``generator``, ``discriminator``, both optimizer states,
 ``step``, ``config`` (network sizes, crop policy, colours, thickness, the
 median h and w of the training rectangles) and the RNG states; written to a
-temporary file and renamed, so a half-written checkpoint never exists.
+temporary file and renamed, so a half-written checkpoint never exists. With
+``ema`` on, ``generator`` is the weights' moving average (what validation,
+``best.pt`` and inference use) and ``generator_train`` the weights being trained.
 
 Several GPUs (or CPU processes): launch with ``torchrun --nproc_per_node N``;
 each rank draws its own batches, gradients are averaged by
@@ -20,6 +22,7 @@ DistributedDataParallel, and rank 0 alone writes.
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import time
@@ -192,6 +195,9 @@ class _Models:
     sched_g: torch.optim.lr_scheduler.LambdaLR
     sched_d: torch.optim.lr_scheduler.LambdaLR
     scaler: torch.amp.GradScaler
+    #: The moving average of G's weights (``cfg.ema`` > 0), else None.
+    G_ema: nn.Module | None = None
+    ema: float = 0.0
 
     @classmethod
     def build(cls, cfg: TrainConfig, dev: torch.device) -> "_Models":
@@ -204,7 +210,8 @@ class _Models:
         opt_d = torch.optim.Adam(D.parameters(), lr=cfg.lr, betas=(cfg.beta1, 0.999))
         scaler = torch.amp.GradScaler("cuda", enabled=cfg.amp and dev.type == "cuda")
         return cls(G, D, opt_g, opt_d, torch.optim.lr_scheduler.LambdaLR(opt_g, _lr_lambda(cfg)),
-                   torch.optim.lr_scheduler.LambdaLR(opt_d, _lr_lambda(cfg)), scaler)
+                   torch.optim.lr_scheduler.LambdaLR(opt_d, _lr_lambda(cfg)), scaler,
+                   copy.deepcopy(G).requires_grad_(False) if cfg.ema > 0 else None, cfg.ema)
 
     def initialise_from(self, path, dev: torch.device) -> None:
         """Take the weights of another run's checkpoint; the optimisers and schedules stay new.
@@ -222,6 +229,8 @@ class _Models:
             self.G.load_state_dict(state["generator"])
         except RuntimeError as err:
             raise InputError(path, f"its generator does not fit this config ({str(err).splitlines()[0]})") from None
+        if self.G_ema is not None:
+            self.G_ema.load_state_dict(state["generator"])
         try:
             self.D.load_state_dict(state["discriminator"])
         except (KeyError, RuntimeError):
@@ -238,14 +247,39 @@ class _Models:
         """G and D without their DistributedDataParallel wrappers."""
         return getattr(self.G, "module", self.G), getattr(self.D, "module", self.D)
 
+    @property
+    def generator(self) -> nn.Module:
+        """The generator that validation scores and checkpoints hand on: the moving average when kept."""
+        return self.G_ema if self.G_ema is not None else self.plain()[0]
+
+    @torch.no_grad()
+    def update_average(self, step: int) -> None:
+        """Move the average towards G after ``step`` updates (a no-op without ``ema``).
+
+        The decay ramps up as ``(1 + step) / (10 + step)`` to ``ema``, so that the first
+        steps' random weights do not linger in the average.
+        """
+        if self.G_ema is None:
+            return
+        decay = min(self.ema, (1 + step) / (10 + step))
+        for avg, now in zip(self.G_ema.state_dict().values(), self.plain()[0].state_dict().values()):
+            if avg.is_floating_point():
+                avg.lerp_(now, 1.0 - decay)
+            else:
+                avg.copy_(now)  # BatchNorm's batch counter
+
     def state(self) -> dict:
         g, d = self.plain()
-        return {"generator": g.state_dict(), "discriminator": d.state_dict(), "opt_g": self.opt_g.state_dict(),
-                "opt_d": self.opt_d.state_dict(), "sched_g": self.sched_g.state_dict(),
-                "sched_d": self.sched_d.state_dict(), "scaler": self.scaler.state_dict()}
+        trained = {"generator_train": g.state_dict()} if self.G_ema is not None else {}
+        return {"generator": self.generator.state_dict(), **trained, "discriminator": d.state_dict(),
+                "opt_g": self.opt_g.state_dict(), "opt_d": self.opt_d.state_dict(),
+                "sched_g": self.sched_g.state_dict(), "sched_d": self.sched_d.state_dict(),
+                "scaler": self.scaler.state_dict()}
 
     def load(self, state: dict) -> None:
-        self.G.load_state_dict(state["generator"])
+        self.G.load_state_dict(state.get("generator_train", state["generator"]))
+        if self.G_ema is not None:
+            self.G_ema.load_state_dict(state["generator"])
         self.D.load_state_dict(state["discriminator"])
         for name in ("opt_g", "opt_d", "sched_g", "sched_d"):
             getattr(self, name).load_state_dict(state[name])
@@ -314,6 +348,7 @@ def _train_step(m: _Models, batch: dict, cfg: TrainConfig, dev: torch.device, st
     m.scaler.update()
     m.sched_g.step()
     m.sched_d.step()
+    m.update_average(m.sched_g.last_epoch)
     return {"loss_d": loss_d.item(), "loss_g_gan": loss_gan.item(), "loss_l1": loss_l1.item()}
 
 
@@ -434,7 +469,7 @@ def train(
         bar.update()
         if step % cfg.save_every == 0 or step == cfg.steps:
             if rank == 0:
-                metrics, sheet = validate(models.plain()[0], val, cfg, dev, score_fn)
+                metrics, sheet = validate(models.generator, val, cfg, dev, score_fn)
                 checkpoints.save(step, models, {**metrics, "step": step, **losses, "seconds": time.perf_counter() - t0},
                                  sheet)
             if world > 1:
