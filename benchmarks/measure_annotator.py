@@ -15,10 +15,10 @@ import tempfile
 import numpy as np
 
 from pix2grasp.annotator.extraction import extract_pose
-from pix2grasp.annotator.routing import geometric_grasp, refine, route, translate_to_centroid
+from pix2grasp.annotator.routing import refine, route, translate_to_centroid
 from pix2grasp.datasets import CornellDataset, evaluate_rectangles
 from pix2grasp.datasets.geometry import corners_to_params, params_to_corners
-from pix2grasp.datasets.objects import object_mask, object_shape
+from pix2grasp.datasets.objects import geometric_grasp, object_mask, object_shape
 from pix2grasp.datasets.drawing import draw_rectangles
 from pix2grasp.generators.pix2pix.pairs import crop_for
 

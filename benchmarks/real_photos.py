@@ -67,6 +67,8 @@ RECIPES = {
     "region 256px sizes-as-drawn": dict(pairs=dict(crop_size=300, size=256), train=dict(head="region", batch_size=2)),
     # A moving average of the generator's weights (train --ema) over about the last 500 steps.
     "region sizes-as-drawn ema": dict(pairs=_PAIRS, train=dict(head="region", ema=0.998)),
+    # The baseline's grasp as a further input channel (train --prior): the generator learns where to depart from it.
+    "region sizes-as-drawn prior": dict(pairs=_PAIRS, train=dict(head="region", prior_channel=True)),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),

@@ -6,9 +6,9 @@ import pytest
 from PIL import Image
 
 from pix2grasp.annotator.extraction import extract_pose
-from pix2grasp.annotator.routing import geometric_grasp, refine, route, translate_to_centroid
+from pix2grasp.annotator.routing import refine, route, translate_to_centroid
 from pix2grasp.datasets.geometry import angle_difference, params_to_corners
-from pix2grasp.datasets.objects import centroid, object_mask, object_shape
+from pix2grasp.datasets.objects import centroid, geometric_grasp, object_mask, object_shape
 from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
 
 

@@ -254,6 +254,31 @@ def test_depth_channel_reaches_the_generator(tiny_pairs, tiny_scenes, tmp_path):
     assert np.array_equal(nets[0], net)  # read_batch finds the depth beside the image
 
 
+def test_the_grasp_prior_is_drawn_from_the_augmented_mask_and_reaches_the_generator(tiny_pairs, tiny_scenes,
+                                                                                     tmp_path):
+    from pix2grasp.datasets.images import read_rgb
+    from pix2grasp.datasets.objects import centroid, grasp_prior, object_mask
+    from pix2grasp.generators.pix2pix.inference import Pix2PixModel
+    from pix2grasp.generators.pix2pix.pairs import PairData
+
+    data = PairData(tiny_pairs, "train")
+    batch = data.batch([0, 1, 2, 3], np.random.default_rng(1), RectangleStyle(), 0.2, True, mask_channel=True,
+                       rotate=True, prior_channel=True)
+    assert batch["a"].shape == (4, 64, 64, 5)  # RGB, mask, prior
+    for a in batch["a"]:
+        mask, prior = a[..., 3], a[..., 4]
+        assert np.array_equal(prior, grasp_prior(mask)) and prior.any()  # jittered, flipped, turned with the mask
+        cx, cy = centroid(mask > 0)
+        assert prior[int(cy), int(cx)] == 255  # through the centroid
+    assert data.inputs([0], mask_channel=False, prior_channel=True).shape == (1, 64, 64, 4)
+    train(tiny_pairs, tmp_path / "p", _cfg(prior_channel=True), device="cpu", progress=False)
+    model = Pix2PixModel(tmp_path / "p" / "latest.pt", device="cpu")
+    assert next(model.G.parameters()).shape[1] == 4  # RGB + prior (the paper's recipe has no mask channel)
+    image = read_rgb(next(tiny_scenes.rglob("*r.png")))
+    crop, _, net = model.prepare(image)
+    assert np.array_equal(net[..., 3], grasp_prior(crop.apply(object_mask(image).astype(np.uint8) * 255)))
+
+
 def test_export_keeps_the_generator_in_fp16_with_its_provenance(tiny_pairs, tmp_path):
     from pix2grasp.generators.pix2pix.bundle import export_generator, weights_digest
     from pix2grasp.generators.pix2pix.inference import Pix2PixModel

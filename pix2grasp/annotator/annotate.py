@@ -40,12 +40,12 @@ from ..datasets.cornell import GraspSample, image_id_for_image, label_path_for_i
 from ..datasets.files import write_text_atomic
 from ..datasets.geometry import H, THETA, W, X, Y, angle_difference, corners_to_params, params_to_corners
 from ..datasets.images import read_rgb, write_rgb
-from ..datasets.objects import object_mask, object_shape
+from ..datasets.objects import geometric_grasp, object_mask, object_shape
 from ..datasets.problems import InputError, Problems
 from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_shard, write_table
 from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entry
 from .extraction import extract_pose
-from .routing import ROUTES, geometric_grasp, refine, route, translate_to_centroid
+from .routing import ROUTES, refine, route, translate_to_centroid
 
 __all__ = ["Label", "extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image",
            "write_baseline"]

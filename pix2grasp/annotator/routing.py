@@ -1,4 +1,4 @@
-"""Regular/irregular routing, translation to the centroid, refinement, and the geometric baseline.
+"""Regular/irregular routing, translation to the centroid and refinement.
 
 The paper moves a generated rectangle to the object's centroid when a
 person judges the object regular and solid; pix2grasp decides from the mask:
@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..datasets.geometry import H, THETA, W, wrap_angle
+from ..datasets.geometry import H, THETA, W
 from ..datasets.objects import ObjectShape
 from ..generators.pix2pix.config import REFINES
 
-__all__ = ["route", "translate_to_centroid", "refine", "geometric_grasp", "ROUTES"]
+__all__ = ["route", "translate_to_centroid", "refine", "ROUTES"]
 
 ROUTES = ("auto", "translate", "keep")
 
@@ -105,23 +105,3 @@ def refine(params, mode: str = "fixed", h: float | None = None, w: float | None 
             p[k, :2] += u * (along.max() + along.min()) / 2
             p[k, W] = along.max() - along.min() + 1 + 2 * clearance
     return p
-
-
-def geometric_grasp(shape: ObjectShape, h: float, w: float | None = None, clearance: float = 6.0) -> np.ndarray:
-    """The no-learning baseline: centroid, opening across the minor axis, median size.
-
-    Parameters
-    ----------
-    shape : ObjectShape
-    h : float
-        Plate size, px (the training median).
-    w : float, optional
-        Opening, px; default the object's minor extent plus clearance.
-
-    Returns
-    -------
-    params : ndarray, shape (5,)
-    """
-    theta = float(wrap_angle(shape.major_angle + np.pi / 2))
-    width = w if w is not None else shape.minor_length + 2 * clearance
-    return np.array([shape.centroid[0], shape.centroid[1], theta, h, width])

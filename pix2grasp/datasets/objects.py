@@ -1,7 +1,9 @@
 """The object in an image: its mask, centroid (image moments) and shape descriptors.
 
 Needed both to place crops (``generators.pix2pix.pairs``) and to find centroids and
-route grasps (``annotator``), so it lives here, below both.
+route grasps (``annotator``), so it lives here, below both; so does the grasp that
+follows from the shape alone (:func:`geometric_grasp`, the no-learning baseline),
+which the annotator falls back on and a generator may see (:func:`grasp_prior`).
 
 The mask: the table colour is the median of the middle of the view (Cornell's
 white table, pix2grasp's synthetic table); each pixel's colour distance to
@@ -22,7 +24,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-__all__ = ["ObjectShape", "object_mask", "object_shape", "centroid"]
+from .geometry import wrap_angle
+
+__all__ = ["ObjectShape", "object_mask", "object_shape", "centroid", "geometric_grasp", "grasp_prior"]
 
 
 #: Weight of the lightness difference in the colour distance: shadows change lightness, not hue.
@@ -82,8 +86,9 @@ def object_mask(image: np.ndarray, point=None, min_area: int = 30) -> np.ndarray
     Examples
     --------
     >>> img = np.full((100, 100, 3), 230, np.uint8); img[40:60, 30:70] = (200, 30, 30)
-    >>> int(object_mask(img).sum())
-    800
+    >>> m = object_mask(img)  # the 20 x 40 object and a 1-px rim the smoothed distance adds
+    >>> bool(m[40:60, 30:70].all()), int(m.sum())
+    (True, 912)
     """
     fg = _foreground(np.ascontiguousarray(image))
     n, labels, stats, cents = cv2.connectedComponentsWithStats(fg, connectivity=8)
@@ -193,3 +198,77 @@ def object_shape(mask: np.ndarray) -> ObjectShape | None:
         minor_length=float(proj_minor.max() - proj_minor.min() + 1),
         major_length=float(proj_major.max() - proj_major.min() + 1),
     )
+
+
+def geometric_grasp(shape: ObjectShape, h: float, w: float | None = None, clearance: float = 6.0) -> np.ndarray:
+    """The no-learning baseline: centroid, opening across the minor axis, median size.
+
+    Parameters
+    ----------
+    shape : ObjectShape
+    h : float
+        Plate size, px (the training median).
+    w : float, optional
+        Opening, px; default the object's minor extent plus ``clearance`` on each side.
+    clearance : float
+        px.
+
+    Returns
+    -------
+    params : ndarray, shape (5,), float64
+        ``x, y, theta, h, w`` (px, rad) in the mask's frame.
+
+    Examples
+    --------
+    >>> mask = np.zeros((40, 60), bool); mask[15:25, 10:50] = True
+    >>> np.round(geometric_grasp(object_shape(mask), h=8), 2).tolist()
+    [30.0, 20.0, -1.57, 8.0, 22.0]
+    """
+    theta = float(wrap_angle(shape.major_angle + np.pi / 2))
+    width = w if w is not None else shape.minor_length + 2 * clearance
+    return np.array([shape.centroid[0], shape.centroid[1], theta, h, width])
+
+
+def grasp_prior(masks: np.ndarray, thickness: int = 3) -> np.ndarray:
+    """The baseline's opening drawn as a line: what a generator may take as a hint channel.
+
+    The segment from jaw to jaw of :func:`geometric_grasp` (through the centroid,
+    across the minor axis, the object's minor extent plus clearance). A line
+    needs no plate size, and it turns and flips with the mask, so the channel
+    follows any view of the crop. A generator fed it learns where the grasp
+    departs from the shape's own (hollow objects, handles) instead of having
+    to learn second moments from a few dozen images.
+
+    Parameters
+    ----------
+    masks : ndarray, shape (..., S, S), bool or uint8
+        Object masks (nonzero: object).
+    thickness : int
+        Line width, px.
+
+    Returns
+    -------
+    ndarray, shape (..., S, S), uint8
+        255 on the line, 0 elsewhere; all 0 where a mask is empty.
+
+    Examples
+    --------
+    >>> mask = np.zeros((40, 60), np.uint8); mask[15:25, 10:50] = 255
+    >>> line = grasp_prior(mask)  # vertical: across the 10-px minor extent, 6 px clearance each side
+    >>> rows = np.nonzero(line[:, 30])[0]
+    >>> int(rows.min()), int(rows.max()), np.nonzero(line.any(axis=0))[0].tolist()
+    (7, 32, [28, 29, 30, 31, 32])
+    """
+    masks = np.asarray(masks)
+    flat = masks.reshape((-1,) + masks.shape[-2:])
+    out = np.zeros(flat.shape, np.uint8)
+    for k, m in enumerate(flat):  # one line per image
+        shape = object_shape(m > 0)
+        if shape is None:
+            continue
+        x, y, theta, _, w = geometric_grasp(shape, h=0.0)
+        half = 0.5 * (w - 1) * np.array([np.cos(theta), np.sin(theta)])
+        # pixel centres are at +0.5: the line's ends in cv2's integer pixel indices
+        a, b = (np.round(np.array([x, y]) - 0.5 + sgn * half).astype(int) for sgn in (-1, 1))
+        cv2.line(out[k], (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 255, thickness)
+    return out.reshape(masks.shape)

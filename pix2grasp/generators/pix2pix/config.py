@@ -76,6 +76,9 @@ class TrainConfig:
     mask_channel: bool = _opt(True, "Feed the object mask as a fourth input channel.")
     depth_channel: bool = _opt(False, "Feed depth as a further input channel (per crop, mean removed, +-15 cm); "
                                       "images without depth get a flat channel.")
+    prior_channel: bool = _opt(False, "Feed the baseline's grasp (centroid, across the minor axis, from the object "
+                                      "mask) as a further input channel, drawn as a line; the generator learns where "
+                                      "to depart from it.")
     edge_weight: float = _opt(10.0, "Extra L1 weight on the rectangle's pixels.")
     best_of: int = _opt(6, "L1 against the nearest of up to K positives of the image (0: the pair's own only).")
     label_smoothing: float = _opt(0.0, "Real label for D is 1 - this.")

@@ -16,7 +16,7 @@ import torch
 from ...datasets.crop import SquareCrop
 from ...datasets.depth import depth_channel, find_depth
 from ...datasets.images import list_images, read_depth, read_rgb, write_rgb
-from ...datasets.objects import object_mask
+from ...datasets.objects import grasp_prior, object_mask
 from ...datasets.problems import InputError, Problems
 from ...datasets.tables import write_table
 from ...datasets.drawing import RectangleStyle
@@ -73,8 +73,10 @@ class Pix2PixModel:
         """
         crop = self.crop(image)
         a = crop.apply(image)
-        mask = crop.apply(object_mask(image).astype(np.uint8) * 255) if self.config.mask_channel else None
-        net = stack_inputs(a, mask, depth_channel(depth, crop) if self.config.depth_channel else None)
+        c = self.config
+        mask = crop.apply(object_mask(image).astype(np.uint8) * 255) if c.mask_channel or c.prior_channel else None
+        net = stack_inputs(a, mask if c.mask_channel else None, depth_channel(depth, crop) if c.depth_channel else None,
+                           grasp_prior(mask) if c.prior_channel else None)
         return crop, a, net
 
     def read_batch(self, files, problems: Problems, depth_dir=None):

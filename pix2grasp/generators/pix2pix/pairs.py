@@ -35,7 +35,7 @@ from ...datasets.depth import depth_channel, find_depth
 from ...datasets.drawing import RectangleStyle, draw_rectangles, fill_rectangles
 from ...datasets.geometry import affine, corners_to_params
 from ...datasets.images import read_depth, read_rgb, write_rgb
-from ...datasets.objects import centroid, object_mask
+from ...datasets.objects import centroid, grasp_prior, object_mask
 from ...datasets.problems import InputError, Problems
 from ...datasets.splits import image_wise_split, object_wise_split
 from ...datasets.tables import write_table
@@ -80,15 +80,17 @@ def crop_for(image: np.ndarray, policy: str, crop_size: int, out_size: int, rect
     return SquareCrop.centred(centre, crop_size, out_size)
 
 
-def stack_inputs(rgb: np.ndarray, mask: np.ndarray | None = None, depth: np.ndarray | None = None) -> np.ndarray:
-    """The generator's input: RGB, then the object mask, then the depth channel, each where given.
+def stack_inputs(rgb: np.ndarray, mask: np.ndarray | None = None, depth: np.ndarray | None = None,
+                 prior: np.ndarray | None = None) -> np.ndarray:
+    """The generator's input: RGB, then the object mask, the depth and the grasp prior, each where given.
 
     The one place the channel order is fixed, for training and inference alike.
 
     Parameters
     ----------
     rgb : ndarray, shape (..., S, S, 3), uint8
-    mask, depth : ndarray, shape (..., S, S), uint8, optional
+    mask, depth, prior : ndarray, shape (..., S, S), uint8, optional
+        The prior is :func:`~pix2grasp.datasets.objects.grasp_prior` of the mask.
 
     Returns
     -------
@@ -101,7 +103,7 @@ def stack_inputs(rgb: np.ndarray, mask: np.ndarray | None = None, depth: np.ndar
     >>> stack_inputs(a).shape, stack_inputs(a, depth=np.zeros((4, 4), np.uint8)).shape
     ((4, 4, 3), (4, 4, 4))
     """
-    extra = [c for c in (mask, depth) if c is not None]
+    extra = [c for c in (mask, depth, prior) if c is not None]
     return np.concatenate([rgb, np.stack(extra, axis=-1)], axis=-1) if extra else rgb
 
 
@@ -262,14 +264,14 @@ class PairData:
 
     def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
               mask_channel: bool, alternatives: int = 0, rotate: bool = False, regions: bool = False,
-              depth_channel: bool = False) -> dict:
+              depth_channel: bool = False, prior_channel: bool = False) -> dict:
         """Augmented pixels: jitter-crop, flip (and turn) A and the rectangles, then draw the targets.
 
         Returns
         -------
         batch : dict of ndarray
-            ``a`` (N, S, S, C) uint8, A with the mask and then the depth as further
-            channels when asked;
+            ``a`` (N, S, S, C) uint8, A with the mask, the depth and the grasp prior (of
+            the augmented mask) as further channels when asked;
             ``targets`` (N, K, S, S, 3) uint8, A with each of K = max(``alternatives``, 1)
             positives of the pair's image (the pair's own first, repeated to fill:
             ``targets[:, 0]`` is B), for the best-of L1 loss; with ``regions``,
@@ -303,7 +305,8 @@ class PairData:
             out["targets"].append(np.stack([draw_rectangles(a, r[None], style) for r in rects]))
             if regions:
                 out["regions"].append(np.stack([fill_rectangles((s, s), r[None])[..., None] for r in rects]))
-            a = stack_inputs(a, m if mask_channel else None, d if depth_channel else None)
+            a = stack_inputs(a, m if mask_channel else None, d if depth_channel else None,
+                             grasp_prior(m) if prior_channel else None)
             out["a"].append(np.ascontiguousarray(a))
         batch = {"a": np.stack(out["a"]), "targets": np.stack(out["targets"])}
         if regions:
@@ -317,7 +320,8 @@ class PairData:
             firsts.setdefault(r["image_id"], i)
         return np.array(sorted(firsts.values()), dtype=int)
 
-    def inputs(self, index, mask_channel: bool, depth_channel: bool = False) -> np.ndarray:
-        """Un-augmented A (with the mask, then the depth channel, when asked), (N, S, S, C) uint8."""
+    def inputs(self, index, mask_channel: bool, depth_channel: bool = False, prior_channel: bool = False) -> np.ndarray:
+        """Un-augmented A (with the mask, the depth and the grasp prior, when asked), (N, S, S, C) uint8."""
         return stack_inputs(self.A[index], self.mask[index] if mask_channel else None,
-                            self.depth[index] if depth_channel else None)
+                            self.depth[index] if depth_channel else None,
+                            grasp_prior(self.mask[index]) if prior_channel else None)

@@ -136,7 +136,7 @@ def checkpoint_info(path) -> dict:
 
 def build_models(cfg: TrainConfig, device):
     style = RectangleStyle.from_dict(cfg.style)
-    in_nc = 3 + int(cfg.mask_channel) + int(cfg.depth_channel)
+    in_nc = 3 + int(cfg.mask_channel) + int(cfg.depth_channel) + int(cfg.prior_channel)
     G = define_G(cfg.size, cfg.ngf, in_nc, cfg.head, plate_color=style.plate_color,
                  opening_color=style.opening_color, thickness=style.thickness).to(device)
     D = define_D(cfg.patch, cfg.ndf, in_nc + 3).to(device)
@@ -462,7 +462,8 @@ def train(
         rng = np.random.default_rng([cfg.seed, step, rank])
         index = rng.integers(0, len(data), cfg.batch_size)
         batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of, cfg.rotate,
-                           regions=cfg.head == "region", depth_channel=cfg.depth_channel)
+                           regions=cfg.head == "region", depth_channel=cfg.depth_channel,
+                           prior_channel=cfg.prior_channel)
         losses = _train_step(models, batch, cfg, dev, style)
         step += 1
         bar.set_postfix(d=losses["loss_d"], g=losses["loss_g_gan"], l1=losses["loss_l1"])
@@ -526,7 +527,7 @@ def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=Non
     index = val.first_per_image()[: cfg.val_images]
     style = RectangleStyle.from_dict(cfg.style)
     G.eval()
-    a = to_tensor(val.inputs(index, cfg.mask_channel, cfg.depth_channel), device)
+    a = to_tensor(val.inputs(index, cfg.mask_channel, cfg.depth_channel, cfg.prior_channel), device)
     fake = generate_batch(G, a)
     b = to_tensor(np.stack([draw_rectangles(val.A[i], val.corners[i : i + 1], style) for i in index]), device)
     nearest = [min(float((fake[j] - to_tensor(draw_rectangles(val.A[i], p[None], style), device)).abs().mean())
