@@ -43,7 +43,7 @@ def image_wise_split(n: int, val_fraction: float = 0.1, test_fraction: float = 0
     Examples
     --------
     >>> s = image_wise_split(10, 0.2, 0.1, seed=0)
-    >>> sorted((k, int((s == k).sum())) for k in set(s))
+    >>> sorted((str(k), int((s == k).sum())) for k in set(s))
     [('test', 1), ('train', 7), ('val', 2)]
     """
     n_val, n_test = _fractions_to_counts(n, val_fraction, test_fraction)

@@ -201,10 +201,14 @@ def resolved_rate(q0, T_goal, via=None, dt: float = 0.01, speed: float = 0.25, a
     --------
     >>> from pix2grasp.robot_check.kinematics import NEUTRAL, forward_kinematics
     >>> T = forward_kinematics(NEUTRAL)
-    >>> T[:, 0, 3] += 0.1
+    >>> T[:, 1, 3] += 0.1  # 10 cm sideways
     >>> tr = resolved_rate(NEUTRAL, T)
     >>> bool(tr.final_position_error[0] < 1e-3)
     True
+    >>> T[:, :3, 3] = forward_kinematics(NEUTRAL)[:, :3, 3] + [0.1, 0, 0]  # outwards: the arm stretches straight
+    >>> tr = resolved_rate(NEUTRAL, T)
+    >>> bool(tr.singular[0]), bool(tr.final_position_error[0] > 0.01)
+    (True, True)
     """
     T_goal = check_poses(T_goal)
     n = len(T_goal)
