@@ -15,14 +15,16 @@ the rectangle metric scores them against their Cornell positives. Rows:
 * ``+fallback`` - ``annotate --fallback geometric``;
 * ``translate`` / ``keep`` - ``annotate --route translate|keep`` (``alone`` is ``--route auto``);
 * ``latest.pt`` - Pix2Pix alone with the run's final checkpoint instead of ``best.pt``
-  (a validation split of two or three objects chooses ``best.pt``);
+  (a validation split of two or three objects chooses ``best.pt``; with ``refit``, the
+  retrained run's final checkpoint);
 * ``baseline`` - the geometric baseline (centroid, minor axis), no learning;
 
 each as the mean over folds and the worst fold, with the smallest ``alone - baseline``
 over the folds. A recipe may pre-train on synthetic ``cornell``-camera scenes and
 fine-tune on the real pairs (``init``; ``look="photo"`` scenes made to look like the
-real photos), feed depth (``depth_channel``), and says how labels are sized
-(``refine``: validation scores the sizes annotate will give).
+real photos), feed depth (``depth_channel``), say how labels are sized
+(``refine``: validation scores the sizes annotate will give), and train again on all
+its training objects to the step validation chose (``refit``).
 
 Run (one torch job at a time on a 2-core machine):
 
@@ -69,6 +71,12 @@ RECIPES = {
     "region sizes-as-drawn ema": dict(pairs=_PAIRS, train=dict(head="region", ema=0.998)),
     # The baseline's grasp as a further input channel (train --prior): the generator learns where to depart from it.
     "region sizes-as-drawn prior": dict(pairs=_PAIRS, train=dict(head="region", prior_channel=True)),
+    # The defaults again with other seeds (weights, batches, augmentation): how far the rows move by chance alone.
+    "region sizes-as-drawn seed1": dict(pairs=_PAIRS, train=dict(head="region", seed=1)),
+    "region sizes-as-drawn seed2": dict(pairs=_PAIRS, train=dict(head="region", seed=2)),
+    # The defaults, then trained again on all the fold's training objects (validation's too) to the step
+    # validation chose: 25 % more objects to learn from, the step count still chosen on held-out objects.
+    "region sizes-as-drawn refit": dict(pairs=_PAIRS, train=dict(head="region"), refit=True),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
@@ -195,18 +203,27 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
                                               **recipe["pretrain"])))
     train(pairs, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
     (run.parent / "recipe.json").write_text(trained_as)
-    model = run / "best.pt"
+    model, latest = run / "best.pt", run / "latest.pt"
     best = load_checkpoint(model)
+    seconds = _train_seconds(run) + (_train_seconds(Path(cfg.init).parent) if cfg.init else 0)
+    if recipe.get("refit"):
+        # Train again on all the fold's training objects, the validation ones too; the step validation chose.
+        every = base / f"pairs_{p['crop_size']}_{p['size']}_all"
+        if not (every / "pairs.parquet").is_file():
+            make_pairs(train_tree, every, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
+                       val_fraction=0.0, seed=0, progress=False)
+        refit = run.parent.with_name(run.parent.name + "-refit") / run.name
+        train(every, refit, cfg, device="cpu", resume=True, progress=False)
+        model, latest = refit / "checkpoints" / f"step_{int(best['step']):07d}.pt", refit / "latest.pt"
+        seconds += _train_seconds(refit)
     row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": str(run),
-           "train_minutes": round((_train_seconds(run) + (_train_seconds(Path(cfg.init).parent) if cfg.init else 0))
-                                  / 60, 1),
-           "best_step": int(best["step"])}
+           "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"])}
     options = recipe.get("annotate", {})
     for tag, kw in (("alone", dict(route_mode="auto")), ("fallback", dict(route_mode="auto", fallback="geometric")),
                     ("translate", dict(route_mode="translate")), ("keep", dict(route_mode="keep")),
                     ("latest", dict(route_mode="auto"))):
         dest = work / f"annotate_{tag}"
-        annotate(run / "latest.pt" if tag == "latest" else model, held, dest, device="cpu", progress=False,
+        annotate(latest if tag == "latest" else model, held, dest, device="cpu", progress=False,
                  problems=Problems(echo=None), **options, **kw)
         row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag != "fallback")
     write_baseline(sorted((held / "01").glob("*r.png")), work / "baseline",
