@@ -72,6 +72,7 @@ RECIPES = {
     # The baseline's grasp as a further input channel (train --prior): the generator learns where to depart from it.
     "region sizes-as-drawn prior": dict(pairs=_PAIRS, train=dict(head="region", prior_channel=True)),
     "region sizes-as-drawn prior seed1": dict(pairs=_PAIRS, train=dict(head="region", prior_channel=True, seed=1)),
+    "region sizes-as-drawn prior seed2": dict(pairs=_PAIRS, train=dict(head="region", prior_channel=True, seed=2)),
     # The defaults again with other seeds (weights, batches, augmentation): how far the rows move by chance alone.
     "region sizes-as-drawn seed1": dict(pairs=_PAIRS, train=dict(head="region", seed=1)),
     "region sizes-as-drawn seed2": dict(pairs=_PAIRS, train=dict(head="region", seed=2)),
