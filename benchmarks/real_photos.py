@@ -192,10 +192,16 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     train_tree = link_tree(data, train_rows, base / "train")
     held = link_tree(data, held_rows, base / "held")
     p = recipe["pairs"]
-    pairs = base / f"pairs_{p['crop_size']}_{p['size']}"
-    if not (pairs / "pairs.parquet").is_file():
-        make_pairs(train_tree, pairs, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
-                   val_fraction=0.2, seed=0, progress=False)
+
+    def fold_pairs(val_fraction: float, suffix: str = "") -> Path:
+        """The training folds' pairs (made once), with this share of their objects for validation."""
+        dest = base / f"pairs_{p['crop_size']}_{p['size']}{suffix}"
+        if not (dest / "pairs.parquet").is_file():
+            make_pairs(train_tree, dest, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
+                       val_fraction=val_fraction, seed=0, progress=False)
+        return dest
+
+    pairs = fold_pairs(0.2)
     cfg = TrainConfig(**{**BUDGET, **recipe["train"]})
     trained_as = json.dumps([p, recipe["train"], recipe.get("pretrain")], sort_keys=True)
     run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
@@ -210,12 +216,8 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     seconds = _train_seconds(run) + (_train_seconds(Path(cfg.init).parent) if cfg.init else 0)
     if recipe.get("refit"):
         # Train again on all the fold's training objects, the validation ones too; the step validation chose.
-        every = base / f"pairs_{p['crop_size']}_{p['size']}_all"
-        if not (every / "pairs.parquet").is_file():
-            make_pairs(train_tree, every, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
-                       val_fraction=0.0, seed=0, progress=False)
         refit = run.parent.with_name(run.parent.name + "-refit") / run.name
-        train(every, refit, cfg, device="cpu", resume=True, progress=False)
+        train(fold_pairs(0.0, "_all"), refit, cfg, device="cpu", resume=True, progress=False)
         model, latest = refit / "checkpoints" / f"step_{int(best['step']):07d}.pt", refit / "latest.pt"
         seconds += _train_seconds(refit)
     row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": str(run),
