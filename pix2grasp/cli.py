@@ -10,7 +10,7 @@ import sys
 import click
 
 from .datasets.problems import InputError, Problems
-from .generators.pix2pix.config import HEADS, PAPER, PAPER_SCALE, RECIPE_FIELDS, REFINES, TrainConfig
+from .generators.pix2pix.config import HEADS, PAPER, PAPER_SCALE, RANKS, RECIPE_FIELDS, REFINES, TrainConfig
 
 
 def _library_call(command):
@@ -246,6 +246,7 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("rotate", "--rotate/--no-rotate")
 @_config_option("val_views")
 @_config_option("refine", type=click.Choice(REFINES))
+@_config_option("rank", type=click.Choice(RANKS))
 @_config_option("ema")
 @_config_option("amp", "--amp/--no-amp")
 @_config_option("seed")
@@ -304,7 +305,8 @@ def info(checkpoint, as_json):
     click.echo(f"sha256 {s['sha256']}")
     click.echo(f"recipe: head {c.head}, mask channel {c.mask_channel}, depth channel {c.depth_channel}, "
                f"prior channel {c.prior_channel}, edge weight {c.edge_weight}, best-of {c.best_of}, "
-               f"L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, patch {c.patch}, refine {c.refine}, ema {c.ema}")
+               f"L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, patch {c.patch}, refine {c.refine}, rank {c.rank}, "
+               f"ema {c.ema}")
     click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
                f"w {c.median_w:.1f} px" + (f"; started from {c.init}" if c.init else ""))
     m = s["metrics"]
@@ -313,6 +315,8 @@ def info(checkpoint, as_json):
                                                            ("accuracy", "baseline_accuracy", "val_l1") if k in m))
     if s["best"]:
         click.echo(f"the run's best step: {s['best']['step']}")
+    click.echo(f"ranker: fitted on {s['ranker']} training images" if s["ranker"] else
+               "ranker: none (labels ordered by votes)")
     for k, v in (s["provenance"] or {}).items():
         click.echo(f"{k}: {v}")
 
@@ -371,6 +375,9 @@ def extract(generated, out, inputs, thickness, filled, problems):
               help="'fixed': plate size and opening from the training medians; 'measured': opening from the object "
                    "mask across the grasp; 'none': the sizes as generated (best on real photos). Default: the "
                    "model's own (train --refine; the bundled model's: none).")
+@click.option("--rank", type=click.Choice(RANKS), default=None,
+              help="'learned': each image's labels ordered by the ranker the model was trained with (the likeliest "
+                   "right first); 'votes': the best-supported first. Default: the model's own (train --rank).")
 @click.option("--fallback", type=click.Choice(["none", "geometric"]), default="none", show_default=True,
               help="An image with no usable generated rectangle gets the geometric baseline (centroid, minor axis).")
 @click.option("--overlays", is_flag=True, help="Overlay PNGs and an HTML contact sheet.")
@@ -380,7 +387,7 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--depth", "depth_dir", type=click.Path(), default=None,
               help="Folder of depth images, for images without depth beside them.")
 @_library_call
-def annotate(images, out, checkpoint, samples, views, route_mode, refine_mode, fallback, overlays, shard, device,
+def annotate(images, out, checkpoint, samples, views, route_mode, refine_mode, rank, fallback, overlays, shard, device,
              batch_size, depth_dir, problems):
     """Label every image of IMAGES into OUT, with the bundled model or a trained --checkpoint.
 
@@ -390,7 +397,7 @@ def annotate(images, out, checkpoint, samples, views, route_mode, refine_mode, f
     from .annotator.annotate import annotate as annotate_
 
     s = annotate_(checkpoint, images, out, samples=samples, views=views, route_mode=route_mode,
-                  refine_mode=refine_mode, overlays=overlays, shard=_shard(shard),
+                  refine_mode=refine_mode, rank=rank, overlays=overlays, shard=_shard(shard),
                   fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
                   depth_dir=depth_dir, problems=problems)
     click.echo(f"{s['images']} images: {s['labelled']} labelled, {s['rejected']} without a label; "

@@ -89,7 +89,7 @@ def test_region_head_trains_and_generates(tiny_pairs, tmp_path):
               device="cpu", progress=False)
     assert s["step"] == 6 and np.isfinite(s["loss_l1"]) and s["loss_l1"] > 0
     model = Pix2PixModel(tmp_path / "r" / "latest.pt", device="cpu")
-    assert model.config.head == "region"
+    assert model.config.head == "region" and model.ranker is None  # the paper's recipe ranks by votes alone
     a = torch.zeros(1, 4, 64, 64)
     assert model.G(a).shape == (1, 3, 64, 64)
 
@@ -279,12 +279,16 @@ def test_the_grasp_prior_is_drawn_from_the_augmented_mask_and_reaches_the_genera
     assert np.array_equal(net[..., 3], grasp_prior(crop.apply(object_mask(image).astype(np.uint8) * 255)))
 
 
-def test_export_keeps_the_generator_in_fp16_with_its_provenance(tiny_pairs, tmp_path):
+def test_export_keeps_the_generator_in_fp16_with_its_provenance_and_ranker(tiny_pairs, tmp_path):
     from pix2grasp.generators.pix2pix.bundle import export_generator, weights_digest
     from pix2grasp.generators.pix2pix.inference import Pix2PixModel
+    from pix2grasp.generators.pix2pix.pairs import PairData
     from pix2grasp.generators.pix2pix.training import checkpoint_info
 
-    train(tiny_pairs, tmp_path / "a", _cfg(), device="cpu", progress=False)
+    train(tiny_pairs, tmp_path / "a", _cfg(rank="learned"), device="cpu", progress=False)
+    # The run fitted its ranker on every training image (not the validation ones) and each checkpoint carries it.
+    fitted = load_checkpoint(tmp_path / "a" / "latest.pt")["ranker"]
+    assert fitted["images"] == len(PairData(tiny_pairs, "train").first_per_image())
     slim = export_generator(tmp_path / "a" / "latest.pt", tmp_path / "g.pt", provenance={"data": "8 scenes"})
     state = load_checkpoint(slim)
     assert all(v.dtype == torch.float16 for v in state["generator"].values() if v.is_floating_point())
@@ -297,6 +301,7 @@ def test_export_keeps_the_generator_in_fp16_with_its_provenance(tiny_pairs, tmp_
     x = torch.rand(1, 3, 64, 64) * 2 - 1
     with torch.no_grad():
         assert (full.G(x) - half.G(x)).abs().max() < 0.02  # fp16 weights, fp32 arithmetic
+    assert half.ranker == full.ranker is not None and checkpoint_info(slim)["ranker"] == fitted["images"]
     # A slim file starts a fine-tuning like any checkpoint: the generator taken, the discriminator new.
     tuned = train(tiny_pairs, tmp_path / "b", _cfg(steps=3, save_every=3, init=str(slim)), device="cpu", progress=False)
     assert tuned["step"] == 3

@@ -6,7 +6,10 @@ samples with ``samples > 1``), pose extraction, the mapping back to the
 image's pixels, the object mask and centroid, routing (regular/irregular),
 translation of regular objects to the centroid, and refinement of h and w.
 Candidates from all outputs are clustered by position and angle and ranked
-by how many agree, so one image can carry several labels, as Cornell's do.
+by how many agree, so one image can carry several labels, as Cornell's do;
+a model trained with ``rank='learned'`` then orders the :data:`RANK_POOL`
+best-supported ones by its ranker (:mod:`pix2grasp.datasets.ranking`), the
+likeliest right first.
 Voting over the eight views is the default: it is what lifts the generator
 above the geometric baseline (see ``benchmarks/ablate_pix2pix.py``). A
 candidate whose extraction failed is never a label; it stays in the Parquet
@@ -42,13 +45,17 @@ from ..datasets.geometry import H, THETA, W, X, Y, angle_difference, corners_to_
 from ..datasets.images import read_rgb, write_rgb
 from ..datasets.objects import geometric_grasp, object_mask, object_shape
 from ..datasets.problems import InputError, Problems
+from ..datasets.ranking import GraspRanker
 from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_shard, write_table
 from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entry
 from .extraction import extract_pose
 from .routing import ROUTES, refine, route, translate_to_centroid
 
 __all__ = ["Label", "extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image",
-           "write_baseline"]
+           "write_baseline", "RANK_POOL"]
+
+#: How many of the best-supported rectangles a ranker reorders: the rest have too few votes to be worth a look.
+RANK_POOL = 5
 
 
 def _rows(image_rel, image_id, params, status, score, source, route_name, rect_index, extra=None):
@@ -210,6 +217,8 @@ class Label:
         How many generated candidates agreed on it.
     voted : ndarray, shape (5,)
         The candidates' mean before routing and refinement (the generator's own rectangle).
+    rank_score : float
+        The ranker's probability that the label is right; NaN without a ranker.
     """
 
     params: np.ndarray
@@ -220,6 +229,7 @@ class Label:
     route_reason: str
     support: int
     voted: np.ndarray
+    rank_score: float = float("nan")
 
     @property
     def ok(self) -> bool:
@@ -227,7 +237,8 @@ class Label:
 
 
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
-                median_w=None, fallback=None, max_labels=5, mask=None, filled=True) -> list[Label]:
+                median_w=None, fallback=None, max_labels=5, mask=None, filled=True,
+                ranker: GraspRanker | None = None) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -250,12 +261,15 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         theirs); by default it is found around each candidate.
     filled : bool
         Read a mark with no readable outline as a filled patch (see ``extract_pose``).
+    ranker : GraspRanker, optional
+        Order the :data:`RANK_POOL` best-supported labels by its probability
+        (ties keep the votes' order); without one, by support alone.
 
     Returns
     -------
     labels : list of Label
-        Labels with status ``ok`` first (best-supported first), then one per
-        rejected candidate.
+        Labels with status ``ok`` first (most likely right, or best-supported,
+        first), then one per rejected candidate.
 
     References
     ----------
@@ -274,14 +288,20 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     labels = []
     if len(corners):
         params = corners_to_params(crop.to_source(corners))
-        for mean, support, score in vote(params, scores)[:max_labels]:
+        pool = max(max_labels, RANK_POOL) if ranker is not None else max_labels
+        for mean, support, score in vote(params, scores)[:pool]:
             obj = mask if mask is not None else object_mask(image, point=mean[:2])
             shape = object_shape(obj)
             kind, why = route(shape)
             do_translate = route_mode == "translate" or (route_mode == "auto" and kind == "regular")
             p = translate_to_centroid(mean, shape.centroid) if do_translate and shape is not None else mean[None]
             p = refine(p, refine_mode, h_img, w_img if refine_mode == "fixed" else None, obj)[0]
-            labels.append(Label(p, "ok", score, "pix2pix", "translate" if do_translate else "keep", why, support, mean))
+            chance = float(ranker.score(p[None], obj)[0]) if ranker is not None and shape is not None else np.nan
+            labels.append(Label(p, "ok", score, "pix2pix", "translate" if do_translate else "keep", why, support, mean,
+                                chance))
+        if ranker is not None:
+            order = np.argsort(-np.nan_to_num([lab.rank_score for lab in labels], nan=-1.0), kind="stable")
+            labels = [labels[i] for i in order[:max_labels]]
     if not labels and fallback == "geometric":
         shape = object_shape(mask if mask is not None else object_mask(image))
         if shape is not None:
@@ -291,7 +311,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route_mode: str = "auto",
-             refine_mode: str | None = None, overlays: bool = False, shard: tuple[int, int] = (0, 1),
+             refine_mode: str | None = None, rank: str | None = None, overlays: bool = False, shard: tuple[int, int] = (0, 1),
              fallback: str | None = None, device: str = "auto", batch_size: int = 8, seed: int = 0,
              depth_dir=None, problems: Problems | None = None, progress: bool = True) -> dict:
     """Label a folder of new object images with a trained model.
@@ -315,6 +335,10 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
         Default: the model's own (``TrainConfig.refine``, what its validation
         scored; ``train``'s default and the bundled model: ``none``, the sizes
         as drawn, best on real photos).
+    rank : {'learned', 'votes'}, optional
+        Default: the model's own (``TrainConfig.rank``): ``learned`` orders each
+        image's labels by the ranker the model carries (a model without one
+        falls back to ``votes``, the best-supported first).
     overlays : bool
         Write ``OUT/overlays/<name>_overlay.png`` and ``OUT/index.html``.
     shard : (i, n)
@@ -353,6 +377,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     model = Pix2PixModel(checkpoint, device)
     cfg = model.config
     refine_mode = refine_mode or cfg.refine
+    ranker = model.ranker if (rank or cfg.rank) == "learned" else None
     done_dir = out / ".done"
     todo = [f for f in files if not (done_dir / f"{names[f]}.json").is_file()]
     t0 = time.perf_counter()
@@ -364,7 +389,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
         for j, (f, img, crop) in enumerate(zip(batch, imgs, crops)):
             labels = label_image(img, [g[j] for g in gens], model.style, crop, route_mode=route_mode,
                                  refine_mode=refine_mode, median_h=cfg.median_h, median_w=cfg.median_w,
-                                 fallback=fallback)
+                                 fallback=fallback, ranker=ranker)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()
@@ -422,7 +447,7 @@ def _write_image_result(out: Path, root: Path, f: Path, cornell_id: str, image, 
         entry = write_cornell_entry(out, cornell_id, replace(source, positives=corners), depth_dir)
     extra = {"source_image": rel, "source_image_id": source.image_id, "depth": entry.depth}
     rows = [_rows(entry.image, cornell_id, lab.params, lab.status, lab.score, lab.source, lab.route, k,
-                  {"route_reason": lab.route_reason, "support": lab.support, **extra})
+                  {"route_reason": lab.route_reason, "support": lab.support, "rank_score": lab.rank_score, **extra})
             for k, lab in enumerate(labels)]
     if overlays:
         from ..datasets.drawing import RectangleStyle, draw_rectangles

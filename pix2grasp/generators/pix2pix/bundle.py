@@ -2,7 +2,7 @@
 
 ``export_generator`` slims a training checkpoint to what inference needs (the
 generator's weights in half precision, the config with its crop, style and
-medians, the step and its validation) and stores a ``provenance`` dict in the
+medians, the step and its validation, the ranker) and stores a ``provenance`` dict in the
 same file: the data it was trained on, the steps and recipe, the package
 version, and ``weights_sha256``, a digest of the weights themselves that
 :func:`weights_digest` recomputes from a loaded file. It may also carry
@@ -78,6 +78,7 @@ def export_generator(checkpoint, out, *, provenance: dict) -> Path:
     # ``init`` is a path on the training machine; the provenance says what the run started from.
     slim = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": int(state["step"]),
             "config": {**state["config"], "init": ""}, "generator": generator, "metrics": state.get("metrics", {}),
+            "ranker": state.get("ranker"),
             "provenance": {**provenance, "package_version": __version__, "step": int(state["step"]),
                            "weights_sha256": weights_digest(generator)}}
     return save_checkpoint(out, slim)

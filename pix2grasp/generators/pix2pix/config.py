@@ -6,13 +6,15 @@ Cornell photographs) at CPU scale: the region head (the rectangle's region,
 drawn as its outline), the object mask as a fourth input channel, extra L1
 weight on the rectangle's pixels, the best-of-6 L1 loss and L1 x 1000, with
 a small generator (ngf 16, ndf 16), batches of 4 and 2,000 steps, and the
-rectangles' sizes as the generator draws them (``refine='none'``).
+rectangles' sizes as the generator draws them (``refine='none'``), and the
+views' five best-supported rectangles ordered by a ranker learned from the
+training labels (``rank='learned'``, :mod:`pix2grasp.datasets.ranking`).
 ``TrainConfig.paper()`` is the paper's exact recipe (``train --paper``): the
 U-Net's own image output, RGB input, plain L1 x 100 against one target,
-sizes fixed to the training medians (:data:`PAPER`, the fields an explicit
+sizes fixed to the training medians, the best-supported rectangle first (:data:`PAPER`, the fields an explicit
 flag must not contradict), at the paper's scale (:data:`PAPER_SCALE`: ngf 64,
 batch 1, 100K steps, which explicit flags may change). ``HEADS`` are the
-generator outputs to choose from.
+generator outputs to choose from, ``RANKS`` the orders of a model's labels.
 
 Each field's ``metadata['help']`` is the help text of its ``train`` option.
 The module is free of torch so the command line reads it without loading torch.
@@ -24,16 +26,18 @@ from dataclasses import dataclass, field, fields, replace
 
 from ...datasets.drawing import RectangleStyle
 
-__all__ = ["HEADS", "PAPER", "PAPER_SCALE", "RECIPE_FIELDS", "REFINES", "TrainConfig"]
+__all__ = ["HEADS", "PAPER", "PAPER_SCALE", "RANKS", "RECIPE_FIELDS", "REFINES", "TrainConfig"]
 
 HEADS = ("image", "layer", "region")
 #: How a label's plate size h and opening w are set (:func:`pix2grasp.annotator.routing.refine`).
 REFINES = ("fixed", "measured", "none")
+#: How the voted rectangles of an image are ordered: by a ranker fitted on the training labels, or by votes alone.
+RANKS = ("learned", "votes")
 #: The recipe fields: what ``--paper`` sets and an explicit flag must not contradict.
-RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "best_of", "lambda_l1", "refine")
+RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "best_of", "lambda_l1", "refine", "rank")
 #: The paper's values of the recipe fields.
 PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "best_of": 0, "lambda_l1": 100.0,
-         "refine": "fixed"}
+         "refine": "fixed", "rank": "votes"}
 #: The paper's scale: what ``--paper`` sets unless a flag says otherwise.
 PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1}
 
@@ -90,6 +94,10 @@ class TrainConfig:
                                "scores them: 'none' (as drawn; best on real photos), 'fixed' (the training "
                                "medians: the paper's, best on synthetic scenes) or 'measured' (opening from the "
                                "object mask).")
+    rank: str = _opt("learned", "How annotate orders this model's labels unless told otherwise, and how validation "
+                                "picks each image's first: 'learned' (the five best-supported rectangles by a "
+                                "ranker fitted on the training pairs' labels and masks) or 'votes' (the "
+                                "best-supported first: the paper's).")
     ema: float = _opt(0.0, "Decay per step of a moving average of the generator's weights (e.g. 0.998: about "
                            "the last 500 steps); validation, best.pt and annotate use the average. 0: off.")
     seed: int = _opt(0, "Seed of the weights, batches and augmentation.")

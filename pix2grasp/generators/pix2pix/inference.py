@@ -18,6 +18,7 @@ from ...datasets.depth import depth_channel, find_depth
 from ...datasets.images import list_images, read_depth, read_rgb, write_rgb
 from ...datasets.objects import grasp_prior, object_mask
 from ...datasets.problems import InputError, Problems
+from ...datasets.ranking import GraspRanker
 from ...datasets.tables import write_table
 from ...datasets.drawing import RectangleStyle
 from .pairs import crop_for, stack_inputs
@@ -46,6 +47,8 @@ class Pix2PixModel:
     config : TrainConfig
     style : RectangleStyle
         Colours and thickness the model draws with.
+    ranker : GraspRanker or None
+        The ranker fitted with the model (``TrainConfig.rank='learned'``); None if it has none.
     """
 
     def __init__(self, checkpoint=None, device: str = "auto"):
@@ -57,6 +60,7 @@ class Pix2PixModel:
         self.G.load_state_dict(state["generator"])
         self.G.eval()
         self.step = int(state["step"])
+        self.ranker = GraspRanker.from_dict(state.get("ranker"))
 
     def crop(self, image: np.ndarray) -> SquareCrop:
         """The crop the model was trained with (``labels`` crops fall back to ``object``: no labels here)."""

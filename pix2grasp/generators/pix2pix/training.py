@@ -14,6 +14,10 @@ median h and w of the training rectangles) and the RNG states; written to a
 temporary file and renamed, so a half-written checkpoint never exists. With
 ``ema`` on, ``generator`` is the weights' moving average (what validation,
 ``best.pt`` and inference use) and ``generator_train`` the weights being trained.
+With ``rank='learned'`` the run fits a :class:`~pix2grasp.datasets.ranking.GraspRanker`
+on the training pairs' masks and positives before the first step (its own
+seeded RNG, so the generator's training is the same with it or without), and
+every checkpoint carries it as ``ranker``; validation orders labels with it.
 
 Several GPUs (or CPU processes): launch with ``torchrun --nproc_per_node N``;
 each rank draws its own batches, gradients are averaged by
@@ -40,6 +44,7 @@ from ...datasets.drawing import RectangleStyle, contact_sheet, draw_rectangles
 from ...datasets.files import atomic_path
 from ...datasets.images import write_rgb
 from ...datasets.problems import InputError
+from ...datasets.ranking import GraspRanker, fit_ranker
 from ...datasets.tables import write_table
 from .config import TrainConfig
 from .networks import define_D, define_G
@@ -115,8 +120,8 @@ def checkpoint_info(path) -> dict:
     info : dict
         ``path``, ``sha256`` (of the file), ``megabytes``, ``step``, ``parameters`` (generator),
         ``config`` (the run's :class:`TrainConfig` as a dict: recipe, size, crop, style, medians,
-        ``init``), ``metrics`` (its validation at that step), ``best`` (the run's best step) and
-        ``provenance`` (an exported generator's data, steps, recipe and package version; else None).
+        ``init``), ``metrics`` (its validation at that step), ``best`` (the run's best step),
+        ``ranker`` (the images it was fitted on, 0 for none) and ``provenance`` (an exported generator's data, steps, recipe and package version; else None).
 
     Examples
     --------
@@ -131,7 +136,8 @@ def checkpoint_info(path) -> dict:
     n_params = int(sum(v.numel() for v in state["generator"].values() if torch.is_floating_point(v)))
     return {"path": str(path), "sha256": digest, "megabytes": path.stat().st_size / 1e6, "step": int(state["step"]),
             "parameters": n_params, "config": state["config"], "metrics": state.get("metrics", {}),
-            "best": state.get("best"), "provenance": state.get("provenance")}
+            "best": state.get("best"), "ranker": int((state.get("ranker") or {}).get("images", 0)),
+            "provenance": state.get("provenance")}
 
 
 def build_models(cfg: TrainConfig, device):
@@ -360,8 +366,8 @@ class _Checkpointer:
     ``best`` pointer, so that a resumed run continues exactly.
     """
 
-    def __init__(self, run: Path, cfg: TrainConfig):
-        self.run, self.cfg = run, cfg
+    def __init__(self, run: Path, cfg: TrainConfig, ranker: GraspRanker | None = None):
+        self.run, self.cfg, self.ranker = run, cfg, ranker
         self.best: dict | None = None
 
     def resume(self, m: _Models, dev: torch.device) -> int:
@@ -387,7 +393,8 @@ class _Checkpointer:
         _append_metrics(self.run / "metrics.parquet", metrics)
         key = metrics.get("accuracy", -metrics["val_l1"])
         state = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": step, "config": asdict(self.cfg),
-                 **m.state(), "torch_rng": torch.get_rng_state(), "metrics": metrics, "best": self.best}
+                 **m.state(), "torch_rng": torch.get_rng_state(), "metrics": metrics, "best": self.best,
+                 "ranker": self.ranker.to_dict() if self.ranker else None}
         if self.best is None or key > self.best["key"]:
             self.best = {"key": float(key), "step": step}
             state["best"] = self.best
@@ -424,9 +431,9 @@ def train(
     resume : bool
         Continue from ``run/latest.pt`` exactly.
     score_fn : callable, optional
-        ``score_fn(fake, data, index, config) -> dict`` of validation metrics
-        with at least ``accuracy`` (the annotator's); validation L1 is always
-        recorded. ``best.pt`` follows ``accuracy`` when given, else the L1.
+        ``score_fn(fake, data, index, config, ranker=None) -> dict`` of validation
+        metrics with at least ``accuracy`` (the annotator's); validation L1 is
+        always recorded. ``best.pt`` follows ``accuracy`` when given, else the L1.
     stop_after : int, optional
         Stop after this many steps of this call (tests use it to interrupt).
 
@@ -447,7 +454,8 @@ def train(
     cfg = config.with_pairs(data.meta, np.median(h_train), np.median(w_train))
     style = RectangleStyle.from_dict(cfg.style)
     models = _Models.build(cfg, dev)
-    checkpoints = _Checkpointer(run, cfg)
+    ranker = fit_training_ranker(data, cfg) if cfg.rank == "learned" else None
+    checkpoints = _Checkpointer(run, cfg, ranker)
     step = checkpoints.resume(models, dev) if resume else 0
     if step == 0 and cfg.init:
         models.initialise_from(cfg.init, dev)
@@ -470,7 +478,7 @@ def train(
         bar.update()
         if step % cfg.save_every == 0 or step == cfg.steps:
             if rank == 0:
-                metrics, sheet = validate(models.generator, val, cfg, dev, score_fn)
+                metrics, sheet = validate(models.generator, val, cfg, dev, score_fn, ranker)
                 checkpoints.save(step, models, {**metrics, "step": step, **losses, "seconds": time.perf_counter() - t0},
                                  sheet)
             if world > 1:
@@ -479,6 +487,17 @@ def train(
     seconds = time.perf_counter() - t0
     return {"step": step, "seconds": seconds, "seconds_per_step": seconds / max(step - start_step, 1), **losses,
             "best": checkpoints.best, "run": str(run)}
+
+
+def fit_training_ranker(data: PairData, cfg: TrainConfig) -> GraspRanker:
+    """The ranker of a run: fitted on each training image's mask and positives (crop pixels), seeded by the run.
+
+    References
+    ----------
+    :func:`pix2grasp.datasets.ranking.fit_ranker`.
+    """
+    first = data.first_per_image()
+    return fit_ranker([data.mask[i] > 127 for i in first], [data.positives[i] for i in first], seed=cfg.seed)
 
 
 def _sides(corners: np.ndarray):
@@ -509,12 +528,14 @@ def generate_view(G: nn.Module, a: torch.Tensor, k: int) -> np.ndarray:
     return to_uint8(undo_view_tensor(generate_batch(G, view_tensor(a, k)), k))
 
 
-def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=None) -> tuple[dict, np.ndarray | None]:
+def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=None,
+             ranker: GraspRanker | None = None) -> tuple[dict, np.ndarray | None]:
     """Validation L1 on one pair per val image, and ``score_fn``'s grasp metrics on the same images.
 
     ``val_l1`` is against the pair's own rectangle, ``val_l1_nearest`` against the
     nearest positive of the image (what the best-of loss trains for). ``score_fn``
-    gets the generator's outputs on ``cfg.val_views`` views, mapped back, (N, V, S, S, 3).
+    gets the generator's outputs on ``cfg.val_views`` views, mapped back, (N, V, S, S, 3),
+    and the run's ``ranker``.
 
     Returns
     -------
@@ -537,7 +558,7 @@ def validate(G: nn.Module, val: PairData, cfg: TrainConfig, device, score_fn=Non
     if score_fn is not None:
         # Views as uint8 as soon as they are made: at 256 px, eight float copies of the batch are large.
         views = [out] + [generate_view(G, a, k) for k in first_views(max(cfg.val_views, 1))[1:]]
-        metrics.update(score_fn(np.stack(views, axis=1), val, index, cfg))
+        metrics.update(score_fn(np.stack(views, axis=1), val, index, cfg, ranker=ranker))
     G.train()
     sheet = contact_sheet([np.concatenate([val.A[i], o], axis=1) for i, o in zip(index[:16], out)], columns=4,
                           captions=[val.rows[i]["image_id"] for i in index[:16]], tile=2 * val.size)

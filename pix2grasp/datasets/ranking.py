@@ -1,0 +1,235 @@
+"""A learned grasp ranker: how likely a rectangle is right, from the object mask alone.
+
+The generator's views vote for several rectangles per image, and on real
+photographs the best-supported one is often not the right one while one of the
+next few is. The ranker scores each of them from what the object mask says
+about it:
+
+* the mask's occupancy along the opening, folded about the centre, at six
+  distances from it (0 to 0.7 of the opening: between the jaws, at the jaws,
+  past them), and how much it varies across the plate;
+* the centre's distance from the centroid (over the square root of the area);
+* the opening's angle to the minor axis, alone and weighted by the elongation;
+* the opening over the minor extent, the opening over the plate size;
+* the elongation and solidity, which place images on a common scale.
+
+It is a logistic regression fitted on labelled images: their positives,
+perturbed copies of them (shifted, turned, resized) and rectangles placed at
+random on the object, each labelled right or wrong by the rectangle metric
+against the image's positives. No pixel colour enters, so it carries from
+one camera to another as far as the masks do. Fitting takes a second for
+sixty images; the model is a few dozen numbers, stored in the checkpoint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .geometry import H, THETA, W, X, Y, angle_difference, corners_to_params, params_to_corners
+from .metric import match_rectangles
+from .objects import object_shape
+
+__all__ = ["GraspRanker", "rectangle_features", "sample_candidates", "fit_ranker", "FEATURES"]
+
+#: Names of the columns of :func:`rectangle_features`.
+FEATURES = (
+    "occupancy_0.00", "occupancy_0.14", "occupancy_0.28", "occupancy_0.42", "occupancy_0.56", "occupancy_0.70",
+    "occupancy_spread", "centre_distance", "centre_distance_sq", "elongated_alignment", "alignment",
+    "elongation", "solidity", "opening_over_minor", "log_opening_over_plate",
+)
+_ALONG = np.linspace(-0.7, 0.7, 11)  # fractions of the opening: the jaws are at +-0.5
+_ACROSS = np.linspace(-0.5, 0.5, 5)  # fractions of the plate size
+
+
+def rectangle_features(params, mask: np.ndarray) -> np.ndarray:
+    """What the object mask says about each rectangle (see the module notes).
+
+    Parameters
+    ----------
+    params : array_like, shape (N, 5) or (5,)
+        ``x, y, theta, h, w`` in the mask's frame (px, rad).
+    mask : ndarray, shape (H, W), bool
+        The object's mask.
+
+    Returns
+    -------
+    features : ndarray, shape (N, 15), float64
+        Columns named by :data:`FEATURES`; all are free of the image's scale.
+
+    Examples
+    --------
+    >>> mask = np.zeros((40, 60), bool); mask[15:25, 10:50] = True
+    >>> f = rectangle_features([[30, 20, np.pi / 2, 8, 20], [30, 20, 0, 8, 20]], mask)
+    >>> f[:, FEATURES.index("alignment")].round(2).tolist()  # across the minor axis, then along the major
+    [1.0, -1.0]
+    """
+    p = np.atleast_2d(np.asarray(params, dtype=np.float64))
+    shape = object_shape(mask)
+    if shape is None:
+        raise ValueError("the mask is empty")
+    cos, sin = np.cos(p[:, THETA]), np.sin(p[:, THETA])
+    along = _ALONG[None, :, None] * p[:, W, None, None]
+    across = _ACROSS[None, None, :] * p[:, H, None, None]
+    xs = p[:, X, None, None] + along * cos[:, None, None] - across * sin[:, None, None]
+    ys = p[:, Y, None, None] + along * sin[:, None, None] + across * cos[:, None, None]
+    rows, cols = mask.shape
+    inside = mask[np.clip(ys.astype(int), 0, rows - 1), np.clip(xs.astype(int), 0, cols - 1)].astype(float)
+    profile = inside.mean(axis=2)
+    folded = 0.5 * (profile + profile[:, ::-1])[:, len(_ALONG) // 2:]
+    distance = np.hypot(p[:, X] - shape.centroid[0], p[:, Y] - shape.centroid[1]) / np.sqrt(shape.area)
+    elongation = 1.0 - shape.minor_length / shape.major_length
+    alignment = np.cos(2 * angle_difference(p[:, THETA], shape.major_angle + np.pi / 2))
+    n = len(p)
+    return np.column_stack([
+        folded, inside.std(axis=2).mean(axis=1), distance, distance ** 2, elongation * alignment, alignment,
+        np.full(n, elongation), np.full(n, shape.solidity), p[:, W] / shape.minor_length, np.log(p[:, W] / p[:, H]),
+    ])
+
+
+def sample_candidates(positives, mask: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Rectangles to learn from: the positives, ``n`` perturbed copies and ``n`` placed on the object.
+
+    Parameters
+    ----------
+    positives : array_like, shape (K, 5)
+        The image's positive rectangles (px, rad), K >= 1.
+    mask : ndarray, shape (H, W), bool
+    n : int
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    params : ndarray, shape (K + 2 n, 5), float64
+        Perturbed copies move by 0.35 of their opening (s.d., each axis), turn by 35
+        degrees and resize by 20 % (s.d.); placed ones take a random object pixel as
+        centre, a uniform angle and a positive's size.
+
+    Examples
+    --------
+    >>> mask = np.zeros((40, 60), bool); mask[15:25, 10:50] = True
+    >>> sample_candidates([[30, 20, 1.57, 8, 20]], mask, 10, np.random.default_rng(0)).shape
+    (21, 5)
+    """
+    pos = np.atleast_2d(np.asarray(positives, dtype=np.float64))
+    base = pos[rng.integers(len(pos), size=n)]
+    moved = base.copy()
+    moved[:, [X, Y]] += rng.normal(0.0, 0.35, (n, 2)) * base[:, [W]]
+    moved[:, THETA] += rng.normal(0.0, np.radians(35.0), n)
+    moved[:, [H, W]] *= np.exp(rng.normal(0.0, 0.2, (n, 2)))
+    ys, xs = np.nonzero(mask)
+    pick = rng.integers(len(xs), size=n)
+    placed = base[rng.permutation(n)].copy()
+    placed[:, X], placed[:, Y] = xs[pick] + 0.5, ys[pick] + 0.5
+    placed[:, THETA] = rng.uniform(-np.pi / 2, np.pi / 2, n)
+    return np.concatenate([pos, moved, placed])
+
+
+@dataclass(frozen=True)
+class GraspRanker:
+    """A fitted ranker: standardisation and logistic-regression weights over :data:`FEATURES`.
+
+    Attributes
+    ----------
+    mean, scale : tuple of float, length F
+        Feature standardisation.
+    weights : tuple of float, length F
+    bias : float
+    images : int
+        How many labelled images it was fitted on.
+    """
+
+    mean: tuple
+    scale: tuple
+    weights: tuple
+    bias: float
+    images: int = 0
+
+    def score(self, params, mask: np.ndarray) -> np.ndarray:
+        """Probability that each rectangle is right, shape (N,), float64 (see :func:`rectangle_features`)."""
+        z = (rectangle_features(params, mask) - np.asarray(self.mean)) / np.asarray(self.scale)
+        return 1.0 / (1.0 + np.exp(-(z @ np.asarray(self.weights) + self.bias)))
+
+    def to_dict(self) -> dict:
+        """Plain numbers, for a checkpoint or JSON."""
+        return {**asdict(self), "features": list(FEATURES)}
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> "GraspRanker | None":
+        """The inverse of :meth:`to_dict`; None stays None (a model without a ranker)."""
+        if d is None:
+            return None
+        if tuple(d.get("features", FEATURES)) != FEATURES:
+            raise ValueError("the ranker was fitted on other features than this version computes")
+        return cls(tuple(d["mean"]), tuple(d["scale"]), tuple(d["weights"]), float(d["bias"]), int(d.get("images", 0)))
+
+
+def fit_ranker(masks, positives, *, samples: int = 300, l2: float = 1e-3, seed: int = 0,
+               iterations: int = 50) -> GraspRanker:
+    """Fit :class:`GraspRanker` on labelled images (Newton's method on the L2-penalised log loss).
+
+    Parameters
+    ----------
+    masks : sequence of ndarray, shape (H, W), bool
+        One object mask per image.
+    positives : sequence of array_like, shape (K, 4, 2)
+        Each image's positive rectangles (corners, in its mask's frame, px).
+        Images with no positive or an empty mask are skipped.
+    samples : int
+        Perturbed and placed rectangles per image, each (:func:`sample_candidates`).
+    l2 : float
+        Penalty on the standardised weights (not the bias).
+    seed : int
+    iterations : int
+        Newton steps at most.
+
+    Returns
+    -------
+    GraspRanker
+
+    References
+    ----------
+    Not in the paper, which takes the generator's rectangle as drawn. Scoring
+    candidate rectangles and keeping the best follows Lenz, Lee and Saxena,
+    "Deep learning for detecting robotic grasps", IJRR 2015; the samples are
+    labelled with the rectangle metric of Jiang, Moseson and Saxena, ICRA 2011.
+
+    Examples
+    --------
+    >>> mask = np.zeros((40, 60), bool); mask[15:25, 10:50] = True
+    >>> good = params_to_corners([[30, 20, np.pi / 2, 8, 20]])
+    >>> ranker = fit_ranker([mask] * 4, [good] * 4, samples=100)
+    >>> p = ranker.score([[30, 20, np.pi / 2, 8, 20], [20, 20, 0, 8, 20]], mask)
+    >>> bool(p[0] > 0.5 > p[1])
+    True
+    """
+    rng = np.random.default_rng(seed)
+    features, labels, images = [], [], 0
+    for mask, pos in zip(masks, positives):
+        pos = np.asarray(pos, dtype=np.float64).reshape(-1, 4, 2)
+        pos = pos[np.isfinite(pos).all(axis=(1, 2))]
+        mask = np.asarray(mask, dtype=bool)
+        if len(pos) == 0 or not mask.any():
+            continue
+        p = sample_candidates(corners_to_params(pos), mask, samples, rng)
+        right, _ = match_rectangles(params_to_corners(p), np.zeros(len(p), int), pos, np.zeros(len(pos), int))
+        features.append(rectangle_features(p, mask))
+        labels.append(right.astype(np.float64))
+        images += 1
+    if not images:
+        raise ValueError("no image with a mask and a positive rectangle to fit the ranker on")
+    x, y = np.concatenate(features), np.concatenate(labels)
+    mean, scale = x.mean(axis=0), x.std(axis=0) + 1e-6
+    z = np.column_stack([(x - mean) / scale, np.ones(len(x))])
+    penalty = np.diag(np.r_[np.full(x.shape[1], 2 * l2), 0.0])
+    w = np.zeros(z.shape[1])
+    for _ in range(iterations):
+        prob = 1.0 / (1.0 + np.exp(-(z @ w)))
+        grad = z.T @ (prob - y) / len(y) + penalty @ w
+        hess = (z * (prob * (1 - prob))[:, None]).T @ z / len(y) + penalty
+        step = np.linalg.solve(hess, grad)
+        w -= step
+        if np.abs(step).max() < 1e-8:
+            break
+    return GraspRanker(tuple(mean.tolist()), tuple(scale.tolist()), tuple(w[:-1].tolist()), float(w[-1]), images)

@@ -1,0 +1,71 @@
+import cv2
+import numpy as np
+import pytest
+
+from pix2grasp.annotator.annotate import label_image
+from pix2grasp.datasets.crop import SquareCrop
+from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
+from pix2grasp.datasets.geometry import params_to_corners
+from pix2grasp.datasets.ranking import FEATURES, GraspRanker, fit_ranker, rectangle_features
+
+
+def _bar(length, width, angle, centre=(80, 60), size=(120, 160)):
+    """A solid bar's mask and its grasp: through the centre, across the bar, 6 px clear on each side."""
+    mask = np.zeros(size, np.uint8)
+    box = cv2.boxPoints(((centre[0], centre[1]), (length, width), np.degrees(angle)))
+    cv2.fillPoly(mask, [np.round(box).astype(np.int32)], 1)
+    grasp = [centre[0], centre[1], angle + np.pi / 2, 0.4 * width, width + 12]
+    return mask.astype(bool), np.asarray(grasp, float)
+
+
+@pytest.fixture(scope="module")
+def ranker():
+    rng = np.random.default_rng(1)
+    bars = [_bar(rng.uniform(50, 100), rng.uniform(14, 30), rng.uniform(-np.pi / 2, np.pi / 2)) for _ in range(12)]
+    return fit_ranker([m for m, _ in bars], [params_to_corners(g) for _, g in bars], samples=150)
+
+
+def test_features_do_not_depend_on_the_image_scale():
+    mask, grasp = _bar(80, 20, 0.3)
+    big = np.kron(mask, np.ones((2, 2), bool))
+    twice = grasp * [2, 2, 1, 2, 2]
+    f1, f2 = rectangle_features(grasp, mask), rectangle_features(twice, big)
+    assert f1.shape == (1, len(FEATURES))
+    np.testing.assert_allclose(f1, f2, atol=0.06)
+
+
+def test_the_ranker_learns_where_a_bar_is_grasped(ranker):
+    mask, grasp = _bar(90, 22, -0.7, centre=(70, 65))  # a bar it has not seen
+    along = grasp + [0, 0, np.pi / 2, 0, 30]  # closing along the bar
+    off = grasp + [0, 40, 0, 0, 0]  # beside the bar
+    p = ranker.score(np.stack([grasp, along, off]), mask)
+    assert ((p > 0) & (p < 1)).all()
+    assert p[0] > 0.5 > max(p[1], p[2])
+    assert ranker.images == 12
+
+
+def test_a_ranker_round_trips_and_refuses_other_features(ranker):
+    d = ranker.to_dict()
+    assert GraspRanker.from_dict(d) == ranker and GraspRanker.from_dict(None) is None
+    with pytest.raises(ValueError, match="other features"):
+        GraspRanker.from_dict({**d, "features": ["area"]})
+    with pytest.raises(ValueError, match="no image"):
+        fit_ranker([np.zeros((10, 10), bool)], [params_to_corners([5, 5, 0, 2, 4])])
+
+
+def test_label_image_puts_the_rankers_choice_before_the_votes(ranker):
+    mask, grasp = _bar(100, 24, 0.0, centre=(160, 120), size=(240, 320))
+    img = np.full((240, 320, 3), 226, np.uint8)
+    img[mask] = (150, 30, 40)
+    crop = SquareCrop.centred((160, 120), 200, 128)
+    style = RectangleStyle()
+    a = crop.apply(img)
+    across = crop.to_crop(params_to_corners(grasp))
+    along = crop.to_crop(params_to_corners(grasp + [0, 0, np.pi / 2, 0, 40]))
+    drawn = [draw_rectangles(a, along, style)] * 3 + [draw_rectangles(a, across, style)]  # 3 votes against 1
+    by_votes = [x for x in label_image(img, drawn, style, crop, refine_mode="none") if x.ok]
+    ranked = [x for x in label_image(img, drawn, style, crop, refine_mode="none", ranker=ranker) if x.ok]
+    assert [x.support for x in by_votes] == [3, 1] and np.isnan(by_votes[0].rank_score)
+    assert [x.support for x in ranked] == [1, 3] and ranked[0].rank_score > ranked[1].rank_score
+    one = label_image(img, drawn, style, crop, refine_mode="none", ranker=ranker, max_labels=1)
+    assert one[0].support == 1  # the ranker looks past max_labels: its pool is the best-supported few
