@@ -18,13 +18,18 @@ the rectangle metric scores them against their Cornell positives. Rows:
   (a validation split of two or three objects chooses ``best.pt``; with ``refit``, the
   retrained run's final checkpoint);
 * ``baseline`` - the geometric baseline (centroid, minor axis), no learning;
+* ``every checkpoint`` - Pix2Pix alone with each saved checkpoint in turn, its labels ordered by
+  votes and by the run's ranker (``annotate --rank votes|learned``): the mean over checkpoints
+  measures a recipe without the luck of ``best.pt``'s choice, and the count of checkpoints where the
+  ranker is better or worse compares the two orders pair by pair;
 
 each as the mean over folds and the worst fold, with the smallest ``alone - baseline``
 over the folds. A recipe may pre-train on synthetic ``cornell``-camera scenes and
 fine-tune on the real pairs (``init``; ``look="photo"`` scenes made to look like the
 real photos), feed depth (``depth_channel``), say how labels are sized
-(``refine``: validation scores the sizes annotate will give), and train again on all
-its training objects to the step validation chose (``refit``).
+(``refine``: validation scores the sizes annotate will give) and ordered
+(``rank``: a ranker fitted on the training folds' labels, or votes alone), and train
+again on all its training objects to the step validation chose (``refit``).
 
 Run (one torch job at a time on a 2-core machine):
 
@@ -40,7 +45,7 @@ import argparse
 import csv
 import hashlib
 import json
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -76,6 +81,8 @@ RECIPES = {
     # The defaults again with other seeds (weights, batches, augmentation): how far the rows move by chance alone.
     "region sizes-as-drawn seed1": dict(pairs=_PAIRS, train=dict(head="region", seed=1)),
     "region sizes-as-drawn seed2": dict(pairs=_PAIRS, train=dict(head="region", seed=2)),
+    # Each image's labels in the order of their votes alone (train --rank votes), as before the ranker.
+    "region sizes-as-drawn votes": dict(pairs=_PAIRS, train=dict(head="region", rank="votes")),
     # The defaults, then trained again on all the fold's training objects (validation's too) to the step
     # validation chose: 25 % more objects to learn from, the step count still chosen on held-out objects.
     "region sizes-as-drawn refit": dict(pairs=_PAIRS, train=dict(head="region"), refit=True),
@@ -203,7 +210,8 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
 
     pairs = fold_pairs(0.2)
     cfg = TrainConfig(**{**BUDGET, **recipe["train"]})
-    trained_as = json.dumps([p, recipe["train"], recipe.get("pretrain")], sort_keys=True)
+    # The whole config, defaults too: a run made under other defaults is not reused.
+    trained_as = json.dumps([p, asdict(cfg), recipe.get("pretrain")], sort_keys=True)
     run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
     work = out / name.replace(" ", "_") / f"fold{fold}"
     if "pretrain" in recipe:
@@ -230,6 +238,17 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         annotate(latest if tag == "latest" else model, held, dest, device="cpu", progress=False,
                  problems=Problems(echo=None), **options, **kw)
         row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag != "fallback")
+    # Every saved checkpoint, by votes and by the run's ranker; a run without one falls back to votes.
+    every = {"votes": [], "learned": []}
+    for checkpoint in sorted((run / "checkpoints").glob("step_*.pt")):
+        for order in every:
+            dest = work / "every_checkpoint" / f"{checkpoint.stem}_{order}"
+            annotate(checkpoint, held, dest, device="cpu", progress=False, problems=Problems(echo=None),
+                     route_mode="auto", rank=order, **options)
+            every[order].append(score(dest, held, pix2pix_only=True)[0])
+    votes, learned = np.array(every["votes"]), np.array(every["learned"])
+    row.update(every_votes=float(votes.mean()), every_learned=float(learned.mean()), every_checkpoints=len(votes),
+               every_better=int((learned > votes).sum()), every_worse=int((learned < votes).sum()))
     write_baseline(sorted((held / "01").glob("*r.png")), work / "baseline",
                    plate=TrainConfig.from_dict(best["config"]).median_plate_px)
     row["baseline"], row["baseline_correct"] = per_image(evaluate(work / "baseline", held,
@@ -257,6 +276,10 @@ def summarise(rows: list[dict]) -> dict:
         s[k] = float(np.mean([r.get(k, np.nan) for r in rows]))
         s[k + "_worst"] = float(min(r.get(k, np.nan) for r in rows))
     s["margin_worst"] = float(min(r["alone"] - r["baseline"] for r in rows))
+    for k in ("every_votes", "every_learned"):
+        s[k] = float(np.mean([r[k] for r in rows]))
+    for k in ("every_checkpoints", "every_better", "every_worse"):
+        s[k] = int(sum(r[k] for r in rows))
     return s
 
 
@@ -300,16 +323,21 @@ def main():
               f"{s['translate']:10.1%} {s['keep']:7.1%} {s['latest']:6.1%} ({s['latest_worst']:5.1%}) "
               f"{s['baseline']:6.1%} ({s['baseline_worst']:5.1%}) "
               f"{s['margin_worst']:+10.1%} {s['train_minutes_max']:9.1f}", flush=True)
+        print(f"    every checkpoint (mean over folds): by votes {s['every_votes']:.1%}, by the ranker "
+              f"{s['every_learned']:.1%}; the ranker better on {s['every_better']}, worse on {s['every_worse']} "
+              f"of {s['every_checkpoints']} checkpoints", flush=True)
         b = by_shape(rows, objects)
         print("    per shape (all folds): " + "; ".join(
             f"{k if k != 'alone' else 'auto'} regular {b[k + '_regular']:.1%} irregular {b[k + '_irregular']:.1%}"
             for k in ("alone", "translate", "keep", "baseline")), flush=True)
         table.append(f"| {tag} | {s['alone']:.1%} ({s['alone_worst']:.1%}) | {s['fallback']:.1%} | "
                      f"{s['translate']:.1%} | {s['keep']:.1%} | {s['latest']:.1%} ({s['latest_worst']:.1%}) | "
+                     f"{s['every_votes']:.1%} / {s['every_learned']:.1%} | "
                      f"{s['baseline']:.1%} ({s['baseline_worst']:.1%}) | {s['train_minutes_max']:.1f} |")
     if args.markdown:
         print("| recipe | Pix2Pix alone | + fallback | `--route translate` | `--route keep` | final weights | "
-              "baseline | train min |\n|---|---|---|---|---|---|---|---|\n" + "\n".join(table))
+              "every checkpoint, votes / ranker | baseline | train min |\n|---|---|---|---|---|---|---|---|---|\n"
+              + "\n".join(table))
 
 
 if __name__ == "__main__":

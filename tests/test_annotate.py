@@ -187,6 +187,7 @@ def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp
     assert weights_digest(state["generator"]) == p["weights_sha256"]  # the weights are the ones recorded
     assert {"data", "steps", "recipe", "package_version", "command"} <= set(p)
     assert TrainConfig.from_dict(state["config"]).refine == "none"  # sizes as drawn: best on real photos
+    assert state["ranker"]["images"] > 0  # it carries the ranker fitted on its real training images
     info = CliRunner().invoke(main, ["info"])
     assert info.exit_code == 0 and p["weights_sha256"] in info.output and f"data: {p['data']}" in info.output
     images = tmp_path / "images"
@@ -196,4 +197,6 @@ def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp
     assert r.exit_code == 0, r.output
     table = read_table(tmp_path / "out" / "annotations.parquet")
     assert table.num_rows >= 3 and "pix2pix" in table.column("source").to_pylist()
+    rows = [r for r in table.to_pylist() if r["source"] == "pix2pix" and r["status"] == "ok"]
+    assert rows and all(0.0 < r["rank_score"] < 1.0 for r in rows)  # ordered by its ranker, which says how sure
     assert sorted(p.name for p in (tmp_path / "out" / "01").glob("*cpos.txt"))
