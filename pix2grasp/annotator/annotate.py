@@ -311,9 +311,10 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route_mode: str = "auto",
-             refine_mode: str | None = None, rank: str | None = None, overlays: bool = False, shard: tuple[int, int] = (0, 1),
-             fallback: str | None = None, device: str = "auto", batch_size: int = 8, seed: int = 0,
-             depth_dir=None, problems: Problems | None = None, progress: bool = True) -> dict:
+             refine_mode: str | None = None, rank: str | None = None, overlays: bool = False,
+             shard: tuple[int, int] = (0, 1), fallback: str | None = None, device: str = "auto",
+             batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
+             progress: bool = True) -> dict:
     """Label a folder of new object images with a trained model.
 
     Parameters
