@@ -47,7 +47,7 @@ def grasp_scores(fake: np.ndarray, val, index, cfg, filled: bool = True, ranker=
     filled : bool
         Also read marks with no readable outline as filled patches, as ``annotate`` does.
     ranker : GraspRanker, optional
-        The run's ranker, used when ``cfg.rank`` is ``learned``, as ``annotate`` would.
+        The run's ranker (``train`` fits one only with ``rank='learned'``); None: by votes.
 
     Returns
     -------
@@ -72,7 +72,7 @@ def grasp_scores(fake: np.ndarray, val, index, cfg, filled: bool = True, ranker=
         # label_image in the crop's own frame, with the crop's mask: the annotator's path, at validation's cost.
         frame = SquareCrop(0, 0, val.size, val.size)
         common = dict(median_h=cfg.median_h, median_w=cfg.median_w, mask=val.mask[i] > 127, max_labels=1,
-                      refine_mode=cfg.refine, ranker=ranker if cfg.rank == "learned" else None)
+                      refine_mode=cfg.refine, ranker=ranker)
         labels = [lab for lab in label_image(val.A[i], list(fake[k]), style, frame, filled=filled, **common) if lab.ok]
         if labels:
             voted = labels[0].voted[None]
