@@ -12,8 +12,9 @@ training labels (``rank='learned'``, :mod:`pix2grasp.datasets.ranking`).
 ``TrainConfig.paper()`` is the paper's exact recipe (``train --paper``): the
 U-Net's own image output, RGB input, plain L1 x 100 against one target,
 sizes fixed to the training medians, the best-supported rectangle first
-(:data:`PAPER`, the fields an explicit flag must not contradict), at the paper's scale (:data:`PAPER_SCALE`: ngf 64,
-batch 1, 100K steps, which explicit flags may change). ``HEADS`` are the
+(:data:`PAPER`, the fields an explicit flag must not contradict), at the
+paper's scale (:data:`PAPER_SCALE`: ngf 64, batch 1, 100K steps, which
+explicit flags may change). ``HEADS`` are the
 generator outputs to choose from, ``RANKS`` the orders of a model's labels.
 
 Each field's ``metadata['help']`` is the help text of its ``train`` option.

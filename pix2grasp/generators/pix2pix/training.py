@@ -121,7 +121,8 @@ def checkpoint_info(path) -> dict:
         ``path``, ``sha256`` (of the file), ``megabytes``, ``step``, ``parameters`` (generator),
         ``config`` (the run's :class:`TrainConfig` as a dict: recipe, size, crop, style, medians,
         ``init``), ``metrics`` (its validation at that step), ``best`` (the run's best step),
-        ``ranker`` (the images it was fitted on, 0 for none) and ``provenance`` (an exported generator's data, steps, recipe and package version; else None).
+        ``ranker`` (the images it was fitted on, 0 for none) and ``provenance`` (an exported
+        generator's data, steps, recipe and package version; else None).
 
     Examples
     --------
