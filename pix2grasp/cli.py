@@ -363,8 +363,10 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @main.command()
 @click.argument("images", type=click.Path())
 @click.argument("out", type=click.Path())
-@click.option("--checkpoint", "-m", type=click.Path(), default=None,
-              help="A trained model (run/best.pt); default: the bundled model (`pix2grasp info` shows what it is).")
+@click.option("--checkpoint", "-m", type=click.Path(), multiple=True,
+              help="A trained model (run/best.pt); repeat it to let several vote together (e.g. runs trained with "
+                   "other --seed on the same pairs; the first one's ranker and sizes apply). Default: the bundled "
+                   "model (`pix2grasp info` shows what it is).")
 @click.option("--samples", default=1, show_default=True, help="K stochastic generations, clustered and ranked.")
 @click.option("--views", default=8, show_default=True,
               help="Symmetries of each crop the generator also runs on (1-8); all outputs vote.")
@@ -389,14 +391,14 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @_library_call
 def annotate(images, out, checkpoint, samples, views, route_mode, refine_mode, rank, fallback, overlays, shard, device,
              batch_size, depth_dir, problems):
-    """Label every image of IMAGES into OUT, with the bundled model or a trained --checkpoint.
+    """Label every image of IMAGES into OUT, with the bundled model or trained --checkpoint(s).
 
     OUT is a complete Cornell tree (images linked, cpos/cneg, d.tiff depth) with
     annotations.parquet; shard I of N>1 writes annotations/part-I-of-N.parquet.
     """
     from .annotator.annotate import annotate as annotate_
 
-    s = annotate_(checkpoint, images, out, samples=samples, views=views, route_mode=route_mode,
+    s = annotate_(list(checkpoint), images, out, samples=samples, views=views, route_mode=route_mode,
                   refine_mode=refine_mode, rank=rank, overlays=overlays, shard=_shard(shard),
                   fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
                   depth_dir=depth_dir, problems=problems)

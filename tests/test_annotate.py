@@ -200,3 +200,27 @@ def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp
     rows = [r for r in table.to_pylist() if r["source"] == "pix2pix" and r["status"] == "ok"]
     assert rows and all(0.0 < r["rank_score"] < 1.0 for r in rows)  # ordered by its ranker, which says how sure
     assert sorted(p.name for p in (tmp_path / "out" / "01").glob("*cpos.txt"))
+
+
+def test_models_vote_together_and_must_share_their_inputs(tiny_model, tiny_scenes, tmp_path):
+    from pix2grasp.generators.pix2pix.bundle import BUNDLED_MODEL
+    from pix2grasp.generators.pix2pix.inference import load_models
+
+    images = tmp_path / "images"
+    for s in list(CornellDataset(tiny_scenes))[:2]:
+        write_rgb(images / f"{s.image_id}r.png", s.read_image())
+    tables = {}
+    for n in (1, 2):
+        out = tmp_path / f"out{n}"
+        models = ["-m", str(BUNDLED_MODEL)] * n
+        r = CliRunner().invoke(main, ["annotate", str(images), str(out), "--views", "2", *models])
+        assert r.exit_code == 0, r.output
+        tables[n] = [r for r in read_table(out / "annotations.parquet").to_pylist() if r["status"] == "ok"]
+    # The same model twice: every output counted twice, so the same labels, each with twice the support.
+    assert tables[1] and len(tables[1]) == len(tables[2])
+    for one, two in zip(tables[1], tables[2]):
+        assert two["support"] == 2 * one["support"]
+        assert np.allclose([one[k] for k in "xy"], [two[k] for k in "xy"]) and one["rank_score"] == two["rank_score"]
+    # A model fed other crops (here: no mask channel, other sizes) cannot vote in the same frame.
+    with pytest.raises(ValueError, match="mask_channel"):
+        load_models([BUNDLED_MODEL, tiny_model], "cpu")

@@ -319,8 +319,12 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
 
     Parameters
     ----------
-    checkpoint : str, Path or None
-        A trained model; None: the one bundled with the package.
+    checkpoint : str, Path, sequence of them, or None
+        A trained model; None: the one bundled with the package. Several
+        (e.g. the ``best.pt`` of runs with other seeds, trained on the same
+        pairs) vote together: every model runs on every view and all outputs
+        are clustered as one; the first model's ranker and sizes apply
+        (:func:`~pix2grasp.generators.pix2pix.inference.load_models`).
     images : str or Path
         Folder of images of any size.
     out : str or Path
@@ -330,7 +334,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     views : int
         1-8: the generator also runs on that many symmetries of each crop
         (:data:`~pix2grasp.generators.pix2pix.views.VIEW_ORDER`), mapped back; all
-        ``samples * views`` outputs vote.
+        ``models * samples * views`` outputs vote.
     route_mode : {'auto', 'translate', 'keep'}
     refine_mode : {'fixed', 'measured', 'none'}, optional
         Default: the model's own (``TrainConfig.refine``, what its validation
@@ -363,7 +367,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
 
     from ..datasets.progress import progress as progress_bar
     from ..datasets.images import list_images
-    from ..generators.pix2pix.inference import Pix2PixModel
+    from ..generators.pix2pix.inference import load_models
     from ..generators.pix2pix.views import first_views
 
     view_list = first_views(views)
@@ -375,7 +379,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     # Names in the output tree are fixed by the whole list, so every shard and every rerun agrees on them.
     names = dict(zip(every, cornell_ids([image_id_for_image(f.name) for f in every])))
     files = take_shard(every, shard)
-    model = Pix2PixModel(checkpoint, device)
+    models = load_models(checkpoint, device)
+    model = models[0]
     cfg = model.config
     refine_mode = refine_mode or cfg.refine
     ranker = model.ranker if (rank or cfg.rank) == "learned" else None
@@ -385,8 +390,9 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     bar = progress_bar(len(todo), "annotate", "img", enabled=progress)
     for start in range(0, len(todo), batch_size):
         batch, imgs, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems, depth_dir)
-        gens = [model.generate(nets, stochastic=samples > 1, seed=seed + k, view=v)
-                for k in range(samples) for v in view_list] if nets else []
+        # The models share their inputs (load_models checks), so the first one's crops feed them all.
+        gens = [m.generate(nets, stochastic=samples > 1, seed=seed + k, view=v)
+                for m in models for k in range(samples) for v in view_list] if nets else []
         for j, (f, img, crop) in enumerate(zip(batch, imgs, crops)):
             labels = label_image(img, [g[j] for g in gens], model.style, crop, route_mode=route_mode,
                                  refine_mode=refine_mode, median_h=cfg.median_h, median_w=cfg.median_w,

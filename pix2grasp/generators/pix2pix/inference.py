@@ -3,6 +3,8 @@
 Eval mode by default; ``stochastic`` keeps dropout on (the paper's noise)
 and draws several samples per image, each from its own seed; ``views`` runs
 the generator on up to eight symmetries of each crop (:mod:`.views`).
+:func:`load_models` loads several models that see the same crops, so that
+their outputs vote together (an ensemble, e.g. of runs with other seeds).
 """
 
 from __future__ import annotations
@@ -28,7 +30,10 @@ from .tensors import to_tensor
 from .training import build_models, generate_view, load_checkpoint, resolve_device
 from .views import first_views
 
-__all__ = ["Pix2PixModel", "generate_folder"]
+__all__ = ["Pix2PixModel", "generate_folder", "load_models", "SHARED_INPUT"]
+
+#: What the models of an ensemble must agree on: the crop they are fed, its channels and the colours they draw.
+SHARED_INPUT = ("crop", "crop_size", "size", "mask_channel", "depth_channel", "prior_channel", "style")
 
 
 class Pix2PixModel:
@@ -141,6 +146,45 @@ class Pix2PixModel:
             return generate_view(self.G, x, view)
         finally:
             self.G.eval()
+
+
+def load_models(checkpoints=None, device: str = "auto") -> list[Pix2PixModel]:
+    """One model, or several whose outputs vote together on the same crops (an ensemble).
+
+    Parameters
+    ----------
+    checkpoints : str, Path, sequence of them, or None
+        A model, or several (e.g. the ``best.pt`` of runs trained with other
+        seeds); None or an empty sequence: the bundled model.
+    device : str
+
+    Returns
+    -------
+    models : list of Pix2PixModel
+        In the order given; the first one's ranker, sizes and options are the ensemble's.
+
+    Raises
+    ------
+    ValueError
+        When the models differ in a field of :data:`SHARED_INPUT`: their
+        rectangles would not be in one crop's frame, or not in one style.
+
+    Examples
+    --------
+    >>> models = load_models(["seed0/best.pt", "seed1/best.pt"], "cpu")  # doctest: +SKIP
+    >>> len(models)  # doctest: +SKIP
+    2
+    """
+    if checkpoints is None or isinstance(checkpoints, (str, Path)):
+        checkpoints = [checkpoints]
+    models = [Pix2PixModel(c, device) for c in checkpoints] or [Pix2PixModel(None, device)]
+    first = models[0].config
+    for c, m in zip(checkpoints[1:], models[1:]):
+        differ = [f"{f} {getattr(m.config, f)!r} (first model: {getattr(first, f)!r})" for f in SHARED_INPUT
+                  if getattr(m.config, f) != getattr(first, f)]
+        if differ:
+            raise ValueError(f"{c} cannot vote with the first model: it differs in {'; '.join(differ)}")
+    return models
 
 
 def generate_folder(checkpoint, images, out, *, batch_size: int = 8, device: str = "auto", stochastic: bool = False,
