@@ -28,8 +28,11 @@ over the folds. A recipe may pre-train on synthetic ``cornell``-camera scenes an
 fine-tune on the real pairs (``init``; ``look="photo"`` scenes made to look like the
 real photos), feed depth (``depth_channel``), say how labels are sized
 (``refine``: validation scores the sizes annotate will give) and ordered
-(``rank``: a ranker fitted on the training folds' labels, or votes alone), and train
-again on all its training objects to the step validation chose (``refit``).
+(``rank``: a ranker fitted on the training folds' labels, or votes alone), train
+again on all its training objects to the step validation chose (``refit``), make
+one pair per image (``targets``), or train one run per seed on the same pairs and let
+their checkpoints vote together (``seeds``, an ensemble: ``annotate -m A -m B -m C``;
+its train minutes are the runs' sum).
 
 Run (one torch job at a time on a 2-core machine):
 
@@ -71,6 +74,8 @@ RECIPES = {
     "region rotate sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", rotate=True)),
     "region depth sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", depth_channel=True)),
     "region ngf32 sizes-as-drawn": dict(pairs=_PAIRS, train=dict(head="region", ngf=32)),
+    "region ngf32 sizes-as-drawn seed1": dict(pairs=_PAIRS, train=dict(head="region", ngf=32, seed=1)),
+    "region ngf32 sizes-as-drawn seed2": dict(pairs=_PAIRS, train=dict(head="region", ngf=32, seed=2)),
     "region 256px sizes-as-drawn": dict(pairs=dict(crop_size=300, size=256), train=dict(head="region", batch_size=2)),
     # A moving average of the generator's weights (train --ema) over about the last 500 steps.
     "region sizes-as-drawn ema": dict(pairs=_PAIRS, train=dict(head="region", ema=0.998)),
@@ -78,6 +83,9 @@ RECIPES = {
     "region sizes-as-drawn prior": dict(pairs=_PAIRS, train=dict(head="region", prior_channel=True)),
     "region sizes-as-drawn prior seed1": dict(pairs=_PAIRS, train=dict(head="region", prior_channel=True, seed=1)),
     "region sizes-as-drawn prior seed2": dict(pairs=_PAIRS, train=dict(head="region", prior_channel=True, seed=2)),
+    # One pair per image, its positive nearest the others' centre (pairs --targets one), and L1 against it alone
+    # (train --best-of 0): one target per image, where every positive of an image pulls the region its own way.
+    "region one-target": dict(pairs={**_PAIRS, "targets": "one"}, train=dict(head="region", best_of=0)),
     # The defaults again with other seeds (weights, batches, augmentation): how far the rows move by chance alone.
     "region sizes-as-drawn seed1": dict(pairs=_PAIRS, train=dict(head="region", seed=1)),
     "region sizes-as-drawn seed2": dict(pairs=_PAIRS, train=dict(head="region", seed=2)),
@@ -86,6 +94,10 @@ RECIPES = {
     # The defaults, then trained again on all the fold's training objects (validation's too) to the step
     # validation chose: 25 % more objects to learn from, the step count still chosen on held-out objects.
     "region sizes-as-drawn refit": dict(pairs=_PAIRS, train=dict(head="region"), refit=True),
+    # Ensembles (annotate -m A -m B -m C): the three seeds' runs, trained one after another, vote together.
+    "region sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region"), seeds=[0, 1, 2]),
+    "region sizes-as-drawn 5 seeds": dict(pairs=_PAIRS, train=dict(head="region"), seeds=[0, 1, 2, 3, 4]),
+    "region ngf32 sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", ngf=32), seeds=[0, 1, 2]),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
@@ -199,36 +211,45 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     train_tree = link_tree(data, train_rows, base / "train")
     held = link_tree(data, held_rows, base / "held")
     p = recipe["pairs"]
+    targets = p.get("targets", "all")
 
     def fold_pairs(val_fraction: float, suffix: str = "") -> Path:
         """The training folds' pairs (made once), with this share of their objects for validation."""
-        dest = base / f"pairs_{p['crop_size']}_{p['size']}{suffix}"
+        dest = base / f"pairs_{p['crop_size']}_{p['size']}{'' if targets == 'all' else '_' + targets}{suffix}"
         if not (dest / "pairs.parquet").is_file():
             make_pairs(train_tree, dest, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
-                       val_fraction=val_fraction, seed=0, progress=False)
+                       targets=targets, val_fraction=val_fraction, seed=0, progress=False)
         return dest
 
     pairs = fold_pairs(0.2)
-    cfg = TrainConfig(**{**BUDGET, **recipe["train"]})
-    # The whole config, defaults too: a run made under other defaults is not reused.
-    trained_as = json.dumps([p, asdict(cfg), recipe.get("pretrain")], sort_keys=True)
-    run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
+    # An ensemble trains one run per seed on the same pairs, and its runs' checkpoints vote together.
+    seeds = recipe.get("seeds", [recipe["train"].get("seed", TrainConfig().seed)])
+    if len(seeds) > 1 and recipe.get("refit"):
+        raise ValueError(f"{name}: an ensemble (seeds) cannot also refit")
+    runs, seconds = [], 0.0
+    for seed in seeds:
+        cfg = TrainConfig(**{**BUDGET, **recipe["train"], "seed": seed})
+        # The whole config, defaults too: a run made under other defaults is not reused.
+        trained_as = json.dumps([p, asdict(cfg), recipe.get("pretrain")], sort_keys=True)
+        run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
+        if "pretrain" in recipe:
+            cfg = replace(cfg, init=str(pretrain(out, base=replace(cfg, crop_size=p["crop_size"], size=p["size"]),
+                                                  **recipe["pretrain"])))
+        train(pairs, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
+        (run.parent / "recipe.json").write_text(trained_as)
+        seconds += _train_seconds(run) + (_train_seconds(Path(cfg.init).parent) if cfg.init else 0)
+        runs.append(run)
     work = out / name.replace(" ", "_") / f"fold{fold}"
-    if "pretrain" in recipe:
-        cfg = replace(cfg, init=str(pretrain(out, base=replace(cfg, crop_size=p["crop_size"], size=p["size"]),
-                                              **recipe["pretrain"])))
-    train(pairs, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
-    (run.parent / "recipe.json").write_text(trained_as)
-    model, latest = run / "best.pt", run / "latest.pt"
-    best = load_checkpoint(model)
-    seconds = _train_seconds(run) + (_train_seconds(Path(cfg.init).parent) if cfg.init else 0)
+    model, latest = [r / "best.pt" for r in runs], [r / "latest.pt" for r in runs]
+    best = load_checkpoint(model[0])
     if recipe.get("refit"):
         # Train again on all the fold's training objects, the validation ones too; the step validation chose.
+        run = runs[0]
         refit = run.parent.with_name(run.parent.name + "-refit") / run.name
         train(fold_pairs(0.0, "_all"), refit, cfg, device="cpu", resume=True, progress=False)
-        model, latest = refit / "checkpoints" / f"step_{int(best['step']):07d}.pt", refit / "latest.pt"
+        model, latest = [refit / "checkpoints" / f"step_{int(best['step']):07d}.pt"], [refit / "latest.pt"]
         seconds += _train_seconds(refit)
-    row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": str(run),
+    row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": " ".join(map(str, runs)),
            "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"])}
     options = recipe.get("annotate", {})
     for tag, kw in (("alone", dict(route_mode="auto")), ("fallback", dict(route_mode="auto", fallback="geometric")),
@@ -240,10 +261,11 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag != "fallback")
     # Every saved checkpoint, by votes and by the run's ranker; a run without one falls back to votes.
     every = {"votes": [], "learned": []}
-    for checkpoint in sorted((run / "checkpoints").glob("step_*.pt")):
+    for checkpoint in sorted((runs[0] / "checkpoints").glob("step_*.pt")):
+        members = [r / "checkpoints" / checkpoint.name for r in runs]  # an ensemble's runs at the same step
         for order in every:
             dest = work / "every_checkpoint" / f"{checkpoint.stem}_{order}"
-            annotate(checkpoint, held, dest, device="cpu", progress=False, problems=Problems(echo=None),
+            annotate(members, held, dest, device="cpu", progress=False, problems=Problems(echo=None),
                      route_mode="auto", rank=order, **options)
             every[order].append(score(dest, held, pix2pix_only=True)[0])
     votes, learned = np.array(every["votes"]), np.array(every["learned"])
