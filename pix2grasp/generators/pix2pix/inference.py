@@ -155,7 +155,7 @@ def load_models(checkpoints=None, device: str = "auto") -> list[Pix2PixModel]:
     ----------
     checkpoints : str, Path, sequence of them, or None
         A model, or several (e.g. the ``best.pt`` of runs trained with other
-        seeds); None or an empty sequence: the bundled model.
+        seeds); None (also as an item) or an empty sequence: the bundled model.
     device : str
 
     Returns
@@ -171,9 +171,9 @@ def load_models(checkpoints=None, device: str = "auto") -> list[Pix2PixModel]:
 
     Examples
     --------
-    >>> models = load_models(["seed0/best.pt", "seed1/best.pt"], "cpu")  # doctest: +SKIP
-    >>> len(models)  # doctest: +SKIP
-    2
+    >>> models = load_models([None, None], "cpu")  # the bundled model twice: every output counted twice
+    >>> len(models), models[0].config.head
+    (2, 'region')
     """
     if checkpoints is None or isinstance(checkpoints, (str, Path)):
         checkpoints = [checkpoints]
