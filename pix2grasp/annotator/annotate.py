@@ -296,7 +296,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
             do_translate = route_mode == "translate" or (route_mode == "auto" and kind == "regular")
             p = translate_to_centroid(mean, shape.centroid) if do_translate and shape is not None else mean[None]
             p = refine(p, refine_mode, h_img, w_img if refine_mode == "fixed" else None, obj)[0]
-            chance = float(ranker.score(p[None], obj)[0]) if ranker is not None and shape is not None else np.nan
+            chance = float(ranker.score(p[None], obj, shape)[0]) if ranker is not None and shape is not None else np.nan
             labels.append(Label(p, "ok", score, "pix2pix", "translate" if do_translate else "keep", why, support, mean,
                                 chance))
         if ranker is not None:

@@ -43,7 +43,7 @@ _ALONG = np.linspace(-0.7, 0.7, 11)  # fractions of the opening: the jaws are at
 _ACROSS = np.linspace(-0.5, 0.5, 5)  # fractions of the plate size
 
 
-def rectangle_features(params, mask: np.ndarray) -> np.ndarray:
+def rectangle_features(params, mask: np.ndarray, shape=None) -> np.ndarray:
     """What the object mask says about each rectangle (see the module notes).
 
     Parameters
@@ -52,6 +52,8 @@ def rectangle_features(params, mask: np.ndarray) -> np.ndarray:
         ``x, y, theta, h, w`` in the mask's frame (px, rad).
     mask : ndarray, shape (H, W), bool
         The object's mask.
+    shape : ObjectShape, optional
+        ``object_shape(mask)`` when the caller already has it.
 
     Returns
     -------
@@ -66,7 +68,7 @@ def rectangle_features(params, mask: np.ndarray) -> np.ndarray:
     [1.0, -1.0]
     """
     p = np.atleast_2d(np.asarray(params, dtype=np.float64))
-    shape = object_shape(mask)
+    shape = object_shape(mask) if shape is None else shape
     if shape is None:
         raise ValueError("the mask is empty")
     cos, sin = np.cos(p[:, THETA]), np.sin(p[:, THETA])
@@ -146,9 +148,9 @@ class GraspRanker:
     bias: float
     images: int = 0
 
-    def score(self, params, mask: np.ndarray) -> np.ndarray:
+    def score(self, params, mask: np.ndarray, shape=None) -> np.ndarray:
         """Probability that each rectangle is right, shape (N,), float64 (see :func:`rectangle_features`)."""
-        z = (rectangle_features(params, mask) - np.asarray(self.mean)) / np.asarray(self.scale)
+        z = (rectangle_features(params, mask, shape) - np.asarray(self.mean)) / np.asarray(self.scale)
         return 1.0 / (1.0 + np.exp(-(z @ np.asarray(self.weights) + self.bias)))
 
     def to_dict(self) -> dict:
