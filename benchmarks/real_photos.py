@@ -98,6 +98,17 @@ RECIPES = {
     "region sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region"), seeds=[0, 1, 2]),
     "region sizes-as-drawn 5 seeds": dict(pairs=_PAIRS, train=dict(head="region"), seeds=[0, 1, 2, 3, 4]),
     "region ngf32 sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", ngf=32), seeds=[0, 1, 2]),
+    # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
+    # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
+    # the positives' size. Lighter weights paint the likelier core.
+    "region sizes-as-drawn edge1": dict(pairs=_PAIRS, train=dict(head="region", edge_weight=1.0)),
+    "region sizes-as-drawn edge3": dict(pairs=_PAIRS, train=dict(head="region", edge_weight=3.0)),
+    # The region's centre, spread and orientation against the nearest positive's (train --moment-weight).
+    "region sizes-as-drawn moments": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5)),
+    "region sizes-as-drawn moments seed1": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5, seed=1)),
+    "region sizes-as-drawn moments seed2": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5, seed=2)),
+    "region sizes-as-drawn moments 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5),
+                                                  seeds=[0, 1, 2]),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),

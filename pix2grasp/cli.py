@@ -242,6 +242,7 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("depth_channel", "--depth/--no-depth")
 @_config_option("prior_channel", "--prior/--no-prior")
 @_config_option("edge_weight")
+@_config_option("moment_weight")
 @_config_option("best_of")
 @_config_option("rotate", "--rotate/--no-rotate")
 @_config_option("val_views")

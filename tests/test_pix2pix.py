@@ -82,6 +82,33 @@ def test_region_loss_tells_the_edges_apart_by_the_style_colours():
     assert _region_l1(swapped, regions, targets, inputs, 10.0, style).item() > 0.01
 
 
+def test_region_moments_read_a_rectangles_centre_sides_and_turn():
+    from pix2grasp.datasets.drawing import fill_rectangles
+    from pix2grasp.datasets.geometry import params_to_corners
+    from pix2grasp.generators.pix2pix.training import _region_l1, _region_moments
+
+    def region(x, y, theta):
+        filled = fill_rectangles((64, 64), params_to_corners(np.array([[x, y, theta, 10.0, 30.0]])))
+        return torch.from_numpy(filled).float()[None, None]
+
+    along_x, along_y = _region_moments(region(30.0, 20.0, 0.0))[0], _region_moments(region(30.0, 20.0, np.pi / 2))[0]
+    # Sides 30 (opening, along theta) and 10 px: 12 x variance = side**2, up to the pixel grid.
+    assert np.allclose((along_x * 64)[:2], [30.5, 20.5], atol=0.6)
+    assert np.allclose((along_x * 64**2)[2:], [30**2, 10**2, 0], rtol=0.12, atol=8)
+    assert np.allclose((along_y * 64**2)[2:], [10**2, 30**2, 0], rtol=0.12, atol=8)
+    turned = _region_moments(region(32.0, 32.0, 0.5))[0]
+    assert turned[4] > 0.01  # y-down: a positive turn couples x and y positively
+    # In the loss, the moments separate two regions of equal per-pixel error that pixels alone cannot.
+    inputs, targets = torch.zeros(1, 3, 64, 64), torch.zeros(1, 2, 3, 64, 64)
+    regions = torch.stack([region(20.0, 32.0, 0.0), region(44.0, 32.0, 0.0)], 1)
+    blob = torch.cat([(regions[:, 0] + regions[:, 1]).clamp(max=1) * 0.5, torch.zeros(1, 1, 64, 64)], 1)
+    plain = _region_l1(blob, regions, targets, inputs, 10.0, RectangleStyle())
+    moments = _region_l1(blob, regions, targets, inputs, 10.0, RectangleStyle(), moment_weight=1.0)
+    exact = torch.cat([regions[:, 0], torch.zeros(1, 1, 64, 64)], 1)
+    assert torch.allclose(plain[0, 0], plain[0, 1]) and (moments - plain).min() > 0.1
+    assert _region_l1(exact, regions, targets, inputs, 10.0, RectangleStyle(), 1.0)[0, 0] == 0.0
+
+
 def test_region_head_trains_and_generates(tiny_pairs, tmp_path):
     from pix2grasp.generators.pix2pix.inference import Pix2PixModel
 

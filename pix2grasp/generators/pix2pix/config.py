@@ -85,6 +85,8 @@ class TrainConfig:
                                       "mask) as a further input channel, drawn as a line; the generator learns where "
                                       "to depart from it.")
     edge_weight: float = _opt(10.0, "Extra L1 weight on the rectangle's pixels.")
+    moment_weight: float = _opt(0.0, "Region head: weight of an L1 between the painted region's moments (centre, "
+                                     "spread, orientation) and the target's, in the best-of loss. 0: off.")
     best_of: int = _opt(6, "L1 against the nearest of up to K positives of the image (0: the pair's own only).")
     label_smoothing: float = _opt(0.0, "Real label for D is 1 - this.")
     jitter: float = _opt(30 / 256, "Random shift of the crop, as a share of its side.")

@@ -155,14 +155,42 @@ def _edge_weights(b_real: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
     return ((b_real - a[..., :3, :, :]).abs().amax(dim=-3, keepdim=True) > 0.05).float()
 
 
+def _region_moments(region: torch.Tensor) -> torch.Tensor:
+    """Centre and second moments of soft regions, in units of their side.
+
+    Parameters
+    ----------
+    region : Tensor, shape (..., 1, S, S)
+        Weights in [0, 1].
+
+    Returns
+    -------
+    Tensor, shape (..., 5)
+        ``cx, cy`` and ``12 Sxx, 12 Syy, 12 Sxy``: a uniform ``w x h`` rectangle along x gives
+        ``w**2, h**2, 0``, so the spread reads as the squared sides the annotator reads back.
+    """
+    side = region.shape[-1]
+    grid = (torch.arange(side, device=region.device, dtype=region.dtype) + 0.5) / side
+    mass = region.sum(dim=(-3, -2, -1)).clamp_min(1e-6)
+    wx, wy = region.sum(dim=(-3, -2)), region.sum(dim=(-3, -1))  # marginals along x and y: (..., S)
+    cx, cy = (wx * grid).sum(-1) / mass, (wy * grid).sum(-1) / mass
+    dx, dy = grid - cx[..., None], grid - cy[..., None]
+    sxx, syy = (wx * dx**2).sum(-1) / mass, (wy * dy**2).sum(-1) / mass
+    sxy = (region[..., 0, :, :] * dy[..., :, None] * dx[..., None, :]).sum(dim=(-2, -1)) / mass
+    return torch.stack([cx, cy, 12 * sxx, 12 * syy, 12 * sxy], dim=-1)
+
+
 def _region_l1(layers: torch.Tensor, regions: torch.Tensor, targets: torch.Tensor, a: torch.Tensor,
-               edge_weight: float, style: RectangleStyle) -> torch.Tensor:
+               edge_weight: float, style: RectangleStyle, moment_weight: float = 0.0) -> torch.Tensor:
     """The region head's L1 to each of K targets, (N, K).
 
     The region layer against the filled rectangle, and the colour mix, on the target's lines only,
     against which edge it is (1 opening, 0 plate); both edge-weighted, since a rectangle and its lines
     are rare pixels. The image itself is not compared: its L1 would pay the head for painting inside
-    its outline wherever a line might be, which it learns to do with a textured region.
+    its outline wherever a line might be, which it learns to do with a textured region. With
+    ``moment_weight``, also the L1 between the region's moments and the target's
+    (:func:`_region_moments`): per pixel, a blob over where several positives lie costs little, but
+    its centre, spread and orientation are those of none of them.
 
     Parameters
     ----------
@@ -177,6 +205,7 @@ def _region_l1(layers: torch.Tensor, regions: torch.Tensor, targets: torch.Tenso
     edge_weight : float
     style : RectangleStyle
         Its colours tell the two edges apart.
+    moment_weight : float
     """
     region, mix = layers[:, None, :1], layers[:, None, 1:2]
     lines = _edge_weights(targets, a.unsqueeze(1))
@@ -188,6 +217,8 @@ def _region_l1(layers: torch.Tensor, regions: torch.Tensor, targets: torch.Tenso
     opening = (to_opening < to_plate).float()
     fill = ((region - regions).abs() * (1.0 + edge_weight * regions)).mean(dim=(2, 3, 4))
     edges = ((mix - opening).abs() * lines * (1.0 + edge_weight)).mean(dim=(2, 3, 4))
+    if moment_weight:
+        fill = fill + moment_weight * (_region_moments(region) - _region_moments(regions)).abs().sum(-1)
     return fill + edges
 
 
@@ -344,7 +375,7 @@ def _train_step(m: _Models, batch: dict, cfg: TrainConfig, dev: torch.device, st
         loss_gan = gan(pred, torch.ones_like(pred))
         if region_head:
             regions = torch.from_numpy(batch["regions"]).to(dev).movedim(-1, -3)
-            per = _region_l1(layers.float(), regions, targets.float(), a, cfg.edge_weight, style)
+            per = _region_l1(layers.float(), regions, targets.float(), a, cfg.edge_weight, style, cfg.moment_weight)
         else:
             w = 1.0 + cfg.edge_weight * _edge_weights(targets, a.unsqueeze(1)) if cfg.edge_weight else 1.0
             per = ((fake.float().unsqueeze(1) - targets.float()).abs() * w).mean(dim=(2, 3, 4))
