@@ -30,9 +30,9 @@ real photos), feed depth (``depth_channel``), say how labels are sized
 (``refine``: validation scores the sizes annotate will give) and ordered
 (``rank``: a ranker fitted on the training folds' labels, or votes alone), train
 again on all its training objects to the step validation chose (``refit``), make
-one pair per image (``targets``), or train one run per seed on the same pairs and let
-their checkpoints vote together (``seeds``, an ensemble: ``annotate -m A -m B -m C``;
-its train minutes are the runs' sum).
+one pair per image (``targets``), or train several runs on the same pairs (other seeds,
+other train options) and let their checkpoints vote together (``members``, an ensemble:
+``annotate -m A -m B -m C``; its train minutes are the runs' sum).
 
 Run (one torch job at a time on a 2-core machine):
 
@@ -62,6 +62,7 @@ OBJECTS = HERE / "cornell_objects.csv"
 _PAIRS = dict(crop_size=200, size=128)
 _MEDIANS = dict(head="region", refine="fixed")
 _PRETRAIN = dict(scenes=400, steps=1500)
+_SEEDS = [dict(seed=s) for s in range(5)]
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
     "region": dict(pairs=_PAIRS, train=_MEDIANS),
@@ -95,9 +96,9 @@ RECIPES = {
     # validation chose: 25 % more objects to learn from, the step count still chosen on held-out objects.
     "region sizes-as-drawn refit": dict(pairs=_PAIRS, train=dict(head="region"), refit=True),
     # Ensembles (annotate -m A -m B -m C): the three seeds' runs, trained one after another, vote together.
-    "region sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region"), seeds=[0, 1, 2]),
-    "region sizes-as-drawn 5 seeds": dict(pairs=_PAIRS, train=dict(head="region"), seeds=[0, 1, 2, 3, 4]),
-    "region ngf32 sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", ngf=32), seeds=[0, 1, 2]),
+    "region sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region"), members=_SEEDS[:3]),
+    "region sizes-as-drawn 5 seeds": dict(pairs=_PAIRS, train=dict(head="region"), members=_SEEDS),
+    "region ngf32 sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", ngf=32), members=_SEEDS[:3]),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
@@ -108,7 +109,10 @@ RECIPES = {
     "region sizes-as-drawn moments seed1": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5, seed=1)),
     "region sizes-as-drawn moments seed2": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5, seed=2)),
     "region sizes-as-drawn moments 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5),
-                                                  seeds=[0, 1, 2]),
+                                                  members=_SEEDS[:3]),
+    # The three seeds of each, six runs voting together.
+    "region sizes-as-drawn 3 seeds + moments 3 seeds": dict(
+        pairs=_PAIRS, train=dict(head="region"), members=_SEEDS[:3] + [dict(m, moment_weight=0.5) for m in _SEEDS[:3]]),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
@@ -233,13 +237,13 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         return dest
 
     pairs = fold_pairs(0.2)
-    # An ensemble trains one run per seed on the same pairs, and its runs' checkpoints vote together.
-    seeds = recipe.get("seeds", [recipe["train"].get("seed", TrainConfig().seed)])
-    if len(seeds) > 1 and recipe.get("refit"):
-        raise ValueError(f"{name}: an ensemble (seeds) cannot also refit")
+    # An ensemble trains one run per member (train options over the recipe's) on the same pairs; their checkpoints vote.
+    members = recipe.get("members", [{}])
+    if len(members) > 1 and recipe.get("refit"):
+        raise ValueError(f"{name}: an ensemble (members) cannot also refit")
     runs, seconds = [], 0.0
-    for seed in seeds:
-        cfg = TrainConfig(**{**BUDGET, **recipe["train"], "seed": seed})
+    for member in members:
+        cfg = TrainConfig(**{**BUDGET, **recipe["train"], **member})
         # The whole config, defaults too: a run made under other defaults is not reused.
         trained_as = json.dumps([p, asdict(cfg), recipe.get("pretrain")], sort_keys=True)
         run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
@@ -273,10 +277,10 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     # Every saved checkpoint, by votes and by the run's ranker; a run without one falls back to votes.
     every = {"votes": [], "learned": []}
     for checkpoint in sorted((runs[0] / "checkpoints").glob("step_*.pt")):
-        members = [r / "checkpoints" / checkpoint.name for r in runs]  # an ensemble's runs at the same step
+        at_step = [r / "checkpoints" / checkpoint.name for r in runs]  # an ensemble's runs at the same step
         for order in every:
             dest = work / "every_checkpoint" / f"{checkpoint.stem}_{order}"
-            annotate(members, held, dest, device="cpu", progress=False, problems=Problems(echo=None),
+            annotate(at_step, held, dest, device="cpu", progress=False, problems=Problems(echo=None),
                      route_mode="auto", rank=order, **options)
             every[order].append(score(dest, held, pix2pix_only=True)[0])
     votes, learned = np.array(every["votes"]), np.array(every["learned"])

@@ -305,9 +305,9 @@ def info(checkpoint, as_json):
     click.echo(f"{s['path']}: step {s['step']}, {s['parameters']:,} generator parameters, {s['megabytes']:.1f} MB")
     click.echo(f"sha256 {s['sha256']}")
     click.echo(f"recipe: head {c.head}, mask channel {c.mask_channel}, depth channel {c.depth_channel}, "
-               f"prior channel {c.prior_channel}, edge weight {c.edge_weight}, best-of {c.best_of}, "
-               f"L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, patch {c.patch}, refine {c.refine}, rank {c.rank}, "
-               f"ema {c.ema}")
+               f"prior channel {c.prior_channel}, edge weight {c.edge_weight}, moment weight {c.moment_weight}, "
+               f"best-of {c.best_of}, L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, patch {c.patch}, "
+               f"refine {c.refine}, rank {c.rank}, ema {c.ema}")
     click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
                f"w {c.median_w:.1f} px" + (f"; started from {c.init}" if c.init else ""))
     m = s["metrics"]

@@ -35,10 +35,10 @@ REFINES = ("fixed", "measured", "none")
 #: How the voted rectangles of an image are ordered: by a ranker fitted on the training labels, or by votes alone.
 RANKS = ("learned", "votes")
 #: The recipe fields: what ``--paper`` sets and an explicit flag must not contradict.
-RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "best_of", "lambda_l1", "refine", "rank")
+RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "moment_weight", "best_of", "lambda_l1", "refine", "rank")
 #: The paper's values of the recipe fields.
-PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "best_of": 0, "lambda_l1": 100.0,
-         "refine": "fixed", "rank": "votes"}
+PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "moment_weight": 0.0, "best_of": 0,
+         "lambda_l1": 100.0, "refine": "fixed", "rank": "votes"}
 #: The paper's scale: what ``--paper`` sets unless a flag says otherwise.
 PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1}
 
