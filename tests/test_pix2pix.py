@@ -98,7 +98,7 @@ def test_region_moments_read_a_rectangles_centre_sides_and_turn():
     assert np.allclose((along_y * 64**2)[2:], [10**2, 30**2, 0], rtol=0.12, atol=8)
     turned = _region_moments(region(32.0, 32.0, 0.5))[0]
     assert turned[4] > 0.01  # y-down: a positive turn couples x and y positively
-    # In the loss, the moments separate two regions of equal per-pixel error that pixels alone cannot.
+    # A half-painted blob over two positives costs the same per pixel against either; its moments are neither's.
     inputs, targets = torch.zeros(1, 3, 64, 64), torch.zeros(1, 2, 3, 64, 64)
     regions = torch.stack([region(20.0, 32.0, 0.0), region(44.0, 32.0, 0.0)], 1)
     blob = torch.cat([(regions[:, 0] + regions[:, 1]).clamp(max=1) * 0.5, torch.zeros(1, 1, 64, 64)], 1)

@@ -168,6 +168,13 @@ def _region_moments(region: torch.Tensor) -> torch.Tensor:
     Tensor, shape (..., 5)
         ``cx, cy`` and ``12 Sxx, 12 Syy, 12 Sxy``: a uniform ``w x h`` rectangle along x gives
         ``w**2, h**2, 0``, so the spread reads as the squared sides the annotator reads back.
+
+    Examples
+    --------
+    >>> region = torch.zeros(1, 1, 8, 8)
+    >>> region[..., 2:4, 0:8] = 1  # 8 wide, 2 high, centred at (4, 3) px
+    >>> (_region_moments(region) * torch.tensor([8, 8, 64, 64, 64])).squeeze().tolist()
+    [4.0, 3.0, 63.0, 3.0, 0.0]
     """
     side = region.shape[-1]
     grid = (torch.arange(side, device=region.device, dtype=region.dtype) + 0.5) / side
@@ -206,6 +213,7 @@ def _region_l1(layers: torch.Tensor, regions: torch.Tensor, targets: torch.Tenso
     style : RectangleStyle
         Its colours tell the two edges apart.
     moment_weight : float
+        Weight of the moments' L1 (centre in crop sides, spread in squared crop sides); 0 leaves it out.
     """
     region, mix = layers[:, None, :1], layers[:, None, 1:2]
     lines = _edge_weights(targets, a.unsqueeze(1))
@@ -217,9 +225,10 @@ def _region_l1(layers: torch.Tensor, regions: torch.Tensor, targets: torch.Tenso
     opening = (to_opening < to_plate).float()
     fill = ((region - regions).abs() * (1.0 + edge_weight * regions)).mean(dim=(2, 3, 4))
     edges = ((mix - opening).abs() * lines * (1.0 + edge_weight)).mean(dim=(2, 3, 4))
-    if moment_weight:
-        fill = fill + moment_weight * (_region_moments(region) - _region_moments(regions)).abs().sum(-1)
-    return fill + edges
+    if not moment_weight:
+        return fill + edges
+    moments = (_region_moments(region) - _region_moments(regions)).abs().sum(-1)
+    return fill + edges + moment_weight * moments
 
 
 @dataclass
