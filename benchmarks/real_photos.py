@@ -106,6 +106,7 @@ RECIPES = {
     "region sizes-as-drawn edge3": dict(pairs=_PAIRS, train=dict(head="region", edge_weight=3.0)),
     # The region's centre, spread and orientation against the nearest positive's (train --moment-weight).
     "region sizes-as-drawn moments": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5)),
+    "region sizes-as-drawn moments x2": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=2.0)),
     "region sizes-as-drawn moments seed1": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5, seed=1)),
     "region sizes-as-drawn moments seed2": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5, seed=2)),
     "region sizes-as-drawn moments 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5),
