@@ -242,7 +242,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     members = recipe.get("members", [{}])
     if len(members) > 1 and recipe.get("refit"):
         raise ValueError(f"{name}: an ensemble (members) cannot also refit")
-    runs, seconds = [], 0.0
+    runs, seconds, inits = [], 0.0, set()
     for member in members:
         cfg = TrainConfig(**{**BUDGET, **recipe["train"], **member})
         # The whole config, defaults too: a run made under other defaults is not reused.
@@ -253,8 +253,11 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
                                                   **recipe["pretrain"])))
         train(pairs, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
         (run.parent / "recipe.json").write_text(trained_as)
-        seconds += _train_seconds(run) + (_train_seconds(Path(cfg.init).parent) if cfg.init else 0)
+        seconds += _train_seconds(run)
+        inits.add(cfg.init)
         runs.append(run)
+    # A pre-training the members share was trained once: its minutes count once.
+    seconds += sum(_train_seconds(Path(init).parent) for init in inits if init)
     work = out / name.replace(" ", "_") / f"fold{fold}"
     model, latest = [r / "best.pt" for r in runs], [r / "latest.pt" for r in runs]
     best = load_checkpoint(model[0])
