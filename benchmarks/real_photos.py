@@ -30,9 +30,11 @@ real photos), feed depth (``depth_channel``), say how labels are sized
 (``refine``: validation scores the sizes annotate will give) and ordered
 (``rank``: a ranker fitted on the training folds' labels, or votes alone), train
 again on all its training objects to the step validation chose (``refit``), make
-one pair per image (``targets``), or train several runs on the same pairs (other seeds,
-other train options) and let their checkpoints vote together (``members``, an ensemble:
-``annotate -m A -m B -m C``; its train minutes are the runs' sum).
+one pair per image (``targets``), or train several runs on the same pairs whose checkpoints
+vote together, an ensemble (``annotate -m RUN``; its train minutes are the runs' sum): ``train``'s
+``members`` (seeds ``seed``, ``seed + 1``, ..., as ``train --members`` makes them), and the
+recipe's ``members``, a list of train options, each trained with those seeds (runs of other
+train options voting together).
 
 Run (one torch job at a time on a 2-core machine):
 
@@ -62,7 +64,6 @@ OBJECTS = HERE / "cornell_objects.csv"
 _PAIRS = dict(crop_size=200, size=128)
 _MEDIANS = dict(head="region", refine="fixed")
 _PRETRAIN = dict(scenes=400, steps=1500)
-_SEEDS = [dict(seed=s) for s in range(5)]
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
     "region": dict(pairs=_PAIRS, train=_MEDIANS),
@@ -95,10 +96,11 @@ RECIPES = {
     # The defaults, then trained again on all the fold's training objects (validation's too) to the step
     # validation chose: 25 % more objects to learn from, the step count still chosen on held-out objects.
     "region sizes-as-drawn refit": dict(pairs=_PAIRS, train=dict(head="region"), refit=True),
-    # Ensembles (annotate -m A -m B -m C): the three seeds' runs, trained one after another, vote together.
-    "region sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region"), members=_SEEDS[:3]),
-    "region sizes-as-drawn 5 seeds": dict(pairs=_PAIRS, train=dict(head="region"), members=_SEEDS),
-    "region ngf32 sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", ngf=32), members=_SEEDS[:3]),
+    # Ensembles (train --members, annotate -m RUN): runs with seeds 0, 1, 2, trained one after another, vote
+    # together. Three members are train's defaults (TrainConfig()): this row is `pix2grasp train`'s.
+    "region sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", members=3)),
+    "region sizes-as-drawn 5 seeds": dict(pairs=_PAIRS, train=dict(head="region", members=5)),
+    "region ngf32 sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", ngf=32, members=3)),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
@@ -109,19 +111,19 @@ RECIPES = {
     "region sizes-as-drawn moments x2": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=2.0)),
     "region sizes-as-drawn moments seed1": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5, seed=1)),
     "region sizes-as-drawn moments seed2": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5, seed=2)),
-    "region sizes-as-drawn moments 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5),
-                                                  members=_SEEDS[:3]),
+    "region sizes-as-drawn moments 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", moment_weight=0.5,
+                                                                        members=3)),
     # The three seeds of each, six runs voting together.
-    "region sizes-as-drawn 3 seeds + moments 3 seeds": dict(
-        pairs=_PAIRS, train=dict(head="region"), members=_SEEDS[:3] + [dict(m, moment_weight=0.5) for m in _SEEDS[:3]]),
+    "region sizes-as-drawn 3 seeds + moments 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", members=3),
+                                                            members=[{}, dict(moment_weight=0.5)]),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
     # Four stochastic generations (dropout on) per view vote with the eight views (annotate --samples 4).
     "region sizes-as-drawn samples4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(samples=4)),
 }
-#: The budget every recipe trains with, unless it sets its own.
-BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64)
+#: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps.
+BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1)
 
 
 def read_objects(path=OBJECTS) -> list[dict]:
@@ -238,13 +240,14 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         return dest
 
     pairs = fold_pairs(0.2)
-    # An ensemble trains one run per member (train options over the recipe's) on the same pairs; their checkpoints vote.
-    members = recipe.get("members", [{}])
+    # An ensemble trains one run per member on the same pairs (each of the recipe's members, train options over the
+    # recipe's, in turn made into train's own members: other seeds); their checkpoints vote.
+    members = [c for m in recipe.get("members", [{}])
+               for c in TrainConfig(**{**BUDGET, **recipe["train"], **m}).member_configs()]
     if len(members) > 1 and recipe.get("refit"):
         raise ValueError(f"{name}: an ensemble (members) cannot also refit")
     runs, seconds, inits = [], 0.0, set()
-    for member in members:
-        cfg = TrainConfig(**{**BUDGET, **recipe["train"], **member})
+    for cfg in members:
         # The whole config, defaults too: a run made under other defaults is not reused.
         trained_as = json.dumps([p, asdict(cfg), recipe.get("pretrain")], sort_keys=True)
         run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
@@ -328,7 +331,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, required=True, help="The Cornell sample (pcd0100-pcd0159).")
     ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--recipes", nargs="*", default=["region sizes-as-drawn"], choices=list(RECIPES))
+    ap.add_argument("--recipes", nargs="*", default=["region sizes-as-drawn 3 seeds"], choices=list(RECIPES),
+                    help="Default: train's defaults (three members).")
     ap.add_argument("--steps", type=int, help="Override the training steps of every recipe.")
     ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
     args = ap.parse_args()

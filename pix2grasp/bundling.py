@@ -2,7 +2,8 @@
 
 The recipe (:data:`BUNDLE_RECIPE`): synthetic scenes seen by the ``cornell``
 camera, with the ``photo`` look of real Cornell frames, are made and paired;
-a generator with ``train``'s default recipe is pre-trained on them, then
+one generator with ``train``'s default recipe (one member, not three: the
+file stays under 10 MB) is pre-trained on them, then
 fine-tuned (``init``: weights only, a new optimiser and schedule) on the
 pairs of a real Cornell folder, and its final weights are exported in fp16
 with their provenance
@@ -64,7 +65,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
         if not (dst / "pairs.parquet").is_file():
             make_pairs(src, dst, split=split, val_fraction=0.1, **pairs_kw)
     echo(f"scenes and pairs: {time.perf_counter() - t0:.0f} s")
-    cfg = TrainConfig(seed=seed)
+    cfg = TrainConfig(seed=seed, members=1)  # the bundled model is one generator: three would pass 10 MB
     train(work / "scene_pairs", work / "pretrain", replace(cfg, steps=r["pretrain_steps"]), device="cpu",
           resume=True, score_fn=grasp_scores, progress=progress)
     echo(f"pre-trained on {r['scenes']} scenes: {time.perf_counter() - t0:.0f} s")
@@ -72,13 +73,13 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     train(work / "real_pairs", work / "finetune", tuned, device="cpu", resume=True, score_fn=grasp_scores,
           progress=progress)
     echo(f"fine-tuned on {real}: {time.perf_counter() - t0:.0f} s")
-    recipe_fields = {k: v for k, v in asdict(TrainConfig()).items()
+    recipe_fields = {k: v for k, v in asdict(cfg).items()
                      if k not in ("style", "median_h", "median_w", "init", "size", "crop", "crop_size")}
     provenance = {
         "data": f"{r['scenes']} synthetic 'cornell'-camera scenes (seed {r['scene_seed']}, look {r['look']!r}), then "
                 f"{len(list_images(real))} real Cornell images ({Path(real).resolve().name})",
         "steps": f"{r['pretrain_steps']} pre-training + {r['steps']} fine-tuning, final weights",
-        "recipe": f"train defaults {recipe_fields}; pairs: object crops of {r['crop_size']} px at {r['size']} px",
+        "recipe": f"train {recipe_fields}; pairs: object crops of {r['crop_size']} px at {r['size']} px",
         "command": "make model",
         "train_seconds": round(sum(float(load_checkpoint(run / "latest.pt")["metrics"].get("seconds", 0))
                                    for run in (work / "pretrain", work / "finetune"))),

@@ -251,6 +251,7 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("ema")
 @_config_option("amp", "--amp/--no-amp")
 @_config_option("seed")
+@_config_option("members")
 @_config_option("init", type=click.Path())
 @click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1 x 100, one "
                                             "target. An explicit recipe flag that contradicts it is an error.")
@@ -262,8 +263,10 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
     """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt).
 
     The defaults are TrainConfig's (pix2grasp.generators.pix2pix.config): the recipe
-    that won on real photographs (benchmarks/real_photos.py); --paper gives the paper's
-    recipe at its scale (ngf 64, batch 1, 100K steps unless given).
+    that won on real photographs (benchmarks/real_photos.py), three runs with seeds
+    SEED, SEED + 1, SEED + 2 into RUN/member_0..2 that `annotate -m RUN` lets vote;
+    --paper gives the paper's recipe at its scale (ngf 64, batch 1, 100K steps, one
+    run into RUN unless given).
     """
     from click.core import ParameterSource
 
@@ -281,45 +284,53 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
                         if ctx.get_parameter_source(k) != ParameterSource.COMMANDLINE})
     cfg = TrainConfig(**options)
     s = train_(pairs_dir, run, cfg, device=device, resume=resume, score_fn=grasp_scores)
-    click.echo(f"trained to step {s['step']} in {s['seconds']:.0f} s ({s['seconds_per_step'] * 1000:.0f} ms/step)")
-    if s["best"]:
-        click.echo(f"best checkpoint: step {s['best']['step']} -> {run}/best.pt")
-    click.echo(f"wrote checkpoints, metrics.parquet -> {run}")
+    for m in s.get("members", [s]):
+        click.echo(f"trained to step {m['step']} in {m['seconds']:.0f} s ({m['seconds_per_step'] * 1000:.0f} ms/step)"
+                   + (f": {m['run']}" if "members" in s else ""))
+        if m["best"]:
+            click.echo(f"best checkpoint: step {m['best']['step']} -> {m['run']}/best.pt")
+    click.echo(f"wrote checkpoints, metrics.parquet -> {run}" +
+               (f"; `pix2grasp annotate IMAGES OUT -m {run}` lets its {cfg.members} members vote" if "members" in s
+                else ""))
 
 
 @main.command()
 @click.argument("checkpoint", type=click.Path(), required=False)
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of lines.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object per checkpoint instead of lines.")
 @_library_call
 def info(checkpoint, as_json):
-    """Say what CHECKPOINT (default: the bundled model) is: digest, step, recipe, crop, medians, validation, origin."""
-    from .generators.pix2pix.bundle import bundled_model
-    from .generators.pix2pix.training import checkpoint_info
+    """Say what CHECKPOINT (default: the bundled model) is: digest, step, recipe, crop, medians, validation, origin.
 
-    s = checkpoint_info(checkpoint or bundled_model())
-    if as_json:
-        click.echo(json.dumps(s, default=str))
-        return
-    # Through TrainConfig, so fields an older checkpoint lacks read as their defaults.
-    c = TrainConfig.from_dict(s["config"])
-    click.echo(f"{s['path']}: step {s['step']}, {s['parameters']:,} generator parameters, {s['megabytes']:.1f} MB")
-    click.echo(f"sha256 {s['sha256']}")
-    click.echo(f"recipe: head {c.head}, mask channel {c.mask_channel}, depth channel {c.depth_channel}, "
-               f"prior channel {c.prior_channel}, edge weight {c.edge_weight}, moment weight {c.moment_weight}, "
-               f"best-of {c.best_of}, L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, patch {c.patch}, "
-               f"refine {c.refine}, rank {c.rank}, ema {c.ema}")
-    click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
-               f"w {c.median_w:.1f} px" + (f"; started from {c.init}" if c.init else ""))
-    m = s["metrics"]
-    if m:
-        click.echo("validation at this step: " + ", ".join(f"{k} {m[k]:.4g}" for k in
-                                                           ("accuracy", "baseline_accuracy", "val_l1") if k in m))
-    if s["best"]:
-        click.echo(f"the run's best step: {s['best']['step']}")
-    click.echo(f"ranker: fitted on {s['ranker']} training images" if s["ranker"] else
-               "ranker: none (labels ordered by votes)")
-    for k, v in (s["provenance"] or {}).items():
-        click.echo(f"{k}: {v}")
+    CHECKPOINT may be a run folder; an ensemble's (train --members) describes each member.
+    """
+    from .generators.pix2pix.bundle import bundled_model
+    from .generators.pix2pix.training import checkpoint_info, run_checkpoints
+
+    for path in run_checkpoints(checkpoint or bundled_model()):
+        s = checkpoint_info(path)
+        if as_json:
+            click.echo(json.dumps(s, default=str))
+            continue
+        # Through TrainConfig, so fields an older checkpoint lacks read as their defaults.
+        c = TrainConfig.from_dict(s["config"])
+        click.echo(f"{s['path']}: step {s['step']}, {s['parameters']:,} generator parameters, {s['megabytes']:.1f} MB")
+        click.echo(f"sha256 {s['sha256']}")
+        click.echo(f"recipe: head {c.head}, mask channel {c.mask_channel}, depth channel {c.depth_channel}, "
+                   f"prior channel {c.prior_channel}, edge weight {c.edge_weight}, moment weight {c.moment_weight}, "
+                   f"best-of {c.best_of}, L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, patch {c.patch}, "
+                   f"refine {c.refine}, rank {c.rank}, ema {c.ema}, seed {c.seed}")
+        click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
+                   f"w {c.median_w:.1f} px" + (f"; started from {c.init}" if c.init else ""))
+        m = s["metrics"]
+        if m:
+            click.echo("validation at this step: " + ", ".join(f"{k} {m[k]:.4g}" for k in
+                                                               ("accuracy", "baseline_accuracy", "val_l1") if k in m))
+        if s["best"]:
+            click.echo(f"the run's best step: {s['best']['step']}")
+        click.echo(f"ranker: fitted on {s['ranker']} training images" if s["ranker"] else
+                   "ranker: none (labels ordered by votes)")
+        for k, v in (s["provenance"] or {}).items():
+            click.echo(f"{k}: {v}")
 
 
 @main.command()

@@ -143,8 +143,9 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
                                               test_fraction=0.15, seed=cfg.seed, problems=quiet,
                                               progress=progress))
     if checkpoint is None:
+        # One run, not train's three members: the demo is timed to finish within 10 minutes on 2 cores.
         tcfg = TrainConfig(steps=cfg.steps, save_every=cfg.save_every, patch=70, ngf=cfg.ngf, ndf=cfg.ndf,
-                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed, refine="fixed")
+                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed, refine="fixed", members=1)
         stage("train", lambda: train(out / "pairs", out / "run", tcfg, device="auto", resume=True,
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"

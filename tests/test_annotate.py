@@ -224,3 +224,26 @@ def test_models_vote_together_and_must_share_their_inputs(tiny_model, tiny_scene
     # A model fed other crops (here: no mask channel, other sizes) cannot vote in the same frame.
     with pytest.raises(ValueError, match="mask_channel"):
         load_models([BUNDLED_MODEL, tiny_model], "cpu")
+
+
+def test_a_run_of_several_members_trains_each_and_loads_as_one_ensemble(tiny_pairs, tiny_model, tmp_path):
+    from pix2grasp.datasets.problems import InputError
+    from pix2grasp.generators.pix2pix.inference import Pix2PixModel, load_models
+
+    cfg = TrainConfig.paper(steps=2, save_every=2, patch=16, ngf=4, ndf=4, batch_size=2, val_images=2, seed=7,
+                            members=2)
+    s = train(tiny_pairs, tmp_path / "ens", cfg, device="cpu", progress=False)
+    assert [m["run"] for m in s["members"]] == [str(tmp_path / "ens" / f"member_{k}") for k in range(2)]
+    assert s["seconds"] == pytest.approx(sum(m["seconds"] for m in s["members"]))
+    models = load_models(tmp_path / "ens", "cpu")
+    assert [(m.config.seed, m.config.members) for m in models] == [(7, 1), (8, 1)]
+    # Other seeds, so other weights: two votes, not one counted twice.
+    w0, w1 = (next(iter(m.G.state_dict().values())) for m in models)
+    assert not np.array_equal(w0.numpy(), w1.numpy())
+    # One model is one run: a run folder names its best.pt, an ensemble's must go through load_models.
+    assert Pix2PixModel(tiny_model.parent, "cpu").step == Pix2PixModel(tiny_model, "cpu").step
+    with pytest.raises(InputError, match="ensemble of 2 members"):
+        Pix2PixModel(tmp_path / "ens", "cpu")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="not a trained run"):
+        load_models(tmp_path / "empty", "cpu")

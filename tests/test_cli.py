@@ -52,7 +52,7 @@ def test_train_options_are_the_configs_defaults():
 
 @pytest.fixture(scope="module")
 def pipeline(tmp_path_factory):
-    """scenes -> pairs -> train (2 steps) through the command line, once."""
+    """scenes -> pairs -> train (2 steps; the default three members) through the command line, once."""
     d = tmp_path_factory.mktemp("cli")
     out = _ok(["scenes", d / "scenes", "--count", 4, "--seed", 2, "--camera", "anukul", "--check"])
     assert "4 images" in out and "segment crosses object" in out
@@ -61,13 +61,17 @@ def pipeline(tmp_path_factory):
     assert "pairs: train" in out
     out = _ok(["train", d / "pairs", d / "run", "--steps", 2, "--save-every", 2, "--ngf", 4, "--ndf", 4,
                "--patch", 16, "--batch-size", 2, "--val-views", 1])
-    assert "trained to step 2" in out
+    assert out.count("trained to step 2") == 3 and f"-m {d / 'run'}" in out
     return d
 
 
 def test_scenes_pairs_and_train_commands(pipeline):
-    config = json.loads((pipeline / "run" / "config.json").read_text())
-    assert config["head"] == "region" and config["lambda_l1"] == 1000.0 and config["steps"] == 2
+    # The default recipe is three runs, seeds 0, 1, 2, each an ordinary run folder of its own.
+    configs = [json.loads((pipeline / "run" / f"member_{k}" / "config.json").read_text()) for k in range(3)]
+    assert [(c["seed"], c["members"]) for c in configs] == [(0, 1), (1, 1), (2, 1)]
+    assert all(c["head"] == "region" and c["lambda_l1"] == 1000.0 and c["steps"] == 2 for c in configs)
+    assert all((pipeline / "run" / f"member_{k}" / "best.pt").is_file() for k in range(3))
+    assert not (pipeline / "run" / "best.pt").exists()
     assert pq.read_table(pipeline / "pairs" / "pairs.parquet").num_rows > 0
 
 
@@ -77,11 +81,11 @@ def test_paper_and_a_contradicting_flag_is_an_error(pipeline, tmp_path):
     out = _ok(["train", pipeline / "pairs", tmp_path / "p", "--paper", "--head", "image", "--steps", 1,
                "--save-every", 1, "--ngf", 4, "--ndf", 4, "--patch", 1, "--val-views", 1])
     assert "trained to step 1" in out
-    assert json.loads((tmp_path / "p" / "config.json").read_text())["lambda_l1"] == 100.0
+    assert json.loads((tmp_path / "p" / "config.json").read_text())["lambda_l1"] == 100.0  # one run, in RUN itself
 
 
 def test_annotate_calibrate_and_check_commands(pipeline, tmp_path):
-    out = _ok(["annotate", pipeline / "scenes", tmp_path / "ann", "--checkpoint", pipeline / "run" / "best.pt", "--views", 1,
+    out = _ok(["annotate", pipeline / "scenes", tmp_path / "ann", "--checkpoint", pipeline / "run", "--views", 1,
                "--fallback", "geometric", "--route", "translate", "--refine", "measured"])
     assert "4 images: 4 labelled" in out
     out = _ok(["calibrate", "--simulate", "--count", 12, "--out", tmp_path / "calib.json"])
@@ -94,10 +98,13 @@ def test_annotate_calibrate_and_check_commands(pipeline, tmp_path):
 def test_info_says_what_a_checkpoint_is(pipeline):
     import hashlib
 
-    best = pipeline / "run" / "best.pt"
+    best = pipeline / "run" / "member_1" / "best.pt"
     out = _ok(["info", best])
     assert "step 2" in out and "head region" in out and hashlib.sha256(best.read_bytes()).hexdigest() in out
     s = json.loads(_ok(["info", best, "--json"]).splitlines()[0])
-    assert s["config"]["lambda_l1"] == 1000.0 and s["parameters"] > 0
+    assert s["config"]["lambda_l1"] == 1000.0 and s["parameters"] > 0 and s["config"]["seed"] == 1
+    # The run folder of an ensemble: each member in turn.
+    out = _ok(["info", pipeline / "run"])
+    assert out.count("sha256 ") == 3 and all(f"seed {k}\n" in out for k in range(3))
     r = CliRunner().invoke(main, ["info", str(pipeline / "pairs" / "pairs.parquet")])
     assert r.exit_code == 1 and "not a readable checkpoint" in r.output

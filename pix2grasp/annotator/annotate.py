@@ -322,7 +322,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     checkpoint : str, Path, sequence of them, or None
         A trained model; None: the one bundled with the package. Several
         (e.g. the ``best.pt`` of runs with other seeds, trained on the same
-        pairs) vote together: every model runs on every view and all outputs
+        pairs, or the folder of a run trained with ``members`` > 1) vote together: every model runs on every view and all outputs
         are clustered as one; the first model's ranker and sizes apply
         (:func:`~pix2grasp.generators.pix2pix.inference.load_models`).
     images : str or Path

@@ -8,12 +8,14 @@ weight on the rectangle's pixels, the best-of-6 L1 loss and L1 x 1000, with
 a small generator (ngf 16, ndf 16), batches of 4 and 2,000 steps, and the
 rectangles' sizes as the generator draws them (``refine='none'``), and the
 views' five best-supported rectangles ordered by a ranker learned from the
-training labels (``rank='learned'``, :mod:`pix2grasp.datasets.ranking`).
+training labels (``rank='learned'``, :mod:`pix2grasp.datasets.ranking`);
+three such runs with consecutive seeds whose outputs vote together
+(``members=3``, :meth:`TrainConfig.member_configs`).
 ``TrainConfig.paper()`` is the paper's exact recipe (``train --paper``): the
 U-Net's own image output, RGB input, plain L1 x 100 against one target,
 sizes fixed to the training medians, the best-supported rectangle first
 (:data:`PAPER`, the fields an explicit flag must not contradict), at the
-paper's scale (:data:`PAPER_SCALE`: ngf 64, batch 1, 100K steps, which
+paper's scale (:data:`PAPER_SCALE`: ngf 64, batch 1, 100K steps, one run, which
 explicit flags may change). ``HEADS`` are the
 generator outputs to choose from, ``RANKS`` the orders of a model's labels.
 
@@ -40,7 +42,7 @@ RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "moment_weight", "best_o
 PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "moment_weight": 0.0, "best_of": 0,
          "lambda_l1": 100.0, "refine": "fixed", "rank": "votes"}
 #: The paper's scale: what ``--paper`` sets unless a flag says otherwise.
-PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1}
+PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1, "members": 1}
 
 
 def _opt(default, help: str, **kw):
@@ -104,6 +106,9 @@ class TrainConfig:
     ema: float = _opt(0.0, "Decay per step of a moving average of the generator's weights (e.g. 0.998: about "
                            "the last 500 steps); validation, best.pt and annotate use the average. 0: off.")
     seed: int = _opt(0, "Seed of the weights, batches and augmentation.")
+    members: int = _opt(3, "Runs trained one after another on the same pairs with seeds seed, seed + 1, ..., each "
+                           "into RUN/member_K with its own best.pt; `annotate -m RUN` lets them all vote. "
+                           "1: one run, into RUN itself.")
     init: str = _opt("", "Start from this checkpoint's weights (G, and D where it fits) with a new optimiser and "
                          "schedule: fine-tuning, e.g. on real pairs after synthetic pre-training.")
     amp: bool = _opt(False, "Mixed precision on CUDA.")
@@ -135,6 +140,27 @@ class TrainConfig:
     def default(cls, name: str):
         """The default of a field."""
         return getattr(cls(), name)
+
+    def member_configs(self) -> list["TrainConfig"]:
+        """The runs of this recipe: one per member, seeds ``seed + k``, each with ``members`` 1.
+
+        Returns
+        -------
+        configs : list of TrainConfig, length ``members``
+
+        Raises
+        ------
+        ValueError
+            ``members`` is below 1.
+
+        Examples
+        --------
+        >>> [(c.seed, c.members) for c in TrainConfig(seed=5).member_configs()]
+        [(5, 1), (6, 1), (7, 1)]
+        """
+        if self.members < 1:
+            raise ValueError(f"members must be at least 1, got {self.members}")
+        return [replace(self, seed=self.seed + k, members=1) for k in range(self.members)]
 
     @property
     def median_plate_px(self) -> float:

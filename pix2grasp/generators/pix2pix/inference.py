@@ -27,7 +27,7 @@ from .pairs import crop_for, stack_inputs
 from .bundle import bundled_model
 from .config import TrainConfig
 from .tensors import to_tensor
-from .training import build_models, generate_view, load_checkpoint, resolve_device
+from .training import build_models, generate_view, load_checkpoint, resolve_device, run_checkpoints
 from .views import first_views
 
 __all__ = ["Pix2PixModel", "generate_folder", "load_models", "SHARED_INPUT"]
@@ -42,8 +42,9 @@ class Pix2PixModel:
     Parameters
     ----------
     checkpoint : str, Path or None
-        A training checkpoint or an exported generator; None: the bundled model
-        (:data:`~.bundle.BUNDLED_MODEL`).
+        A training checkpoint, an exported generator or a run folder (its
+        ``best.pt``); None: the bundled model (:data:`~.bundle.BUNDLED_MODEL`).
+        The folder of an ensemble is several models: :func:`load_models`.
     device : str
         ``auto`` uses CUDA when present.
 
@@ -58,6 +59,12 @@ class Pix2PixModel:
 
     def __init__(self, checkpoint=None, device: str = "auto"):
         self.device = resolve_device(device)
+        if checkpoint is not None:
+            found = run_checkpoints(checkpoint)
+            if len(found) > 1:
+                raise InputError(checkpoint, f"an ensemble of {len(found)} members: load it with load_models "
+                                             f"(annotate -m {checkpoint}), or name one, e.g. {found[0]}")
+            checkpoint = found[0]
         state = load_checkpoint(bundled_model() if checkpoint is None else checkpoint, map_location=self.device)
         self.config = TrainConfig.from_dict(state["config"])
         self.style = RectangleStyle.from_dict(self.config.style)
@@ -155,7 +162,9 @@ def load_models(checkpoints=None, device: str = "auto") -> list[Pix2PixModel]:
     ----------
     checkpoints : str, Path, sequence of them, or None
         A model, or several (e.g. the ``best.pt`` of runs trained with other
-        seeds); None (also as an item) or an empty sequence: the bundled model.
+        seeds); the folder of a run trained with ``members`` > 1 is all its
+        members (:func:`~.training.run_checkpoints`); None (also as an item) or
+        an empty sequence: the bundled model.
     device : str
 
     Returns
@@ -177,6 +186,7 @@ def load_models(checkpoints=None, device: str = "auto") -> list[Pix2PixModel]:
     """
     if checkpoints is None or isinstance(checkpoints, (str, Path)):
         checkpoints = [checkpoints]
+    checkpoints = [c for given in checkpoints for c in ([None] if given is None else run_checkpoints(given))]
     models = [Pix2PixModel(c, device) for c in checkpoints] or [Pix2PixModel(None, device)]
     first = models[0].config
     for c, m in zip(checkpoints[1:], models[1:]):

@@ -52,7 +52,7 @@ from .pairs import PairData
 from .tensors import to_tensor, to_uint8
 from .views import first_views, undo_view_tensor, view_tensor
 
-__all__ = ["train", "load_checkpoint", "save_checkpoint", "resolve_device", "CHECKPOINT_FORMAT"]
+__all__ = ["train", "load_checkpoint", "save_checkpoint", "run_checkpoints", "resolve_device", "CHECKPOINT_FORMAT"]
 
 CHECKPOINT_FORMAT = "pix2grasp-pix2pix"
 CHECKPOINT_VERSION = 1
@@ -110,6 +110,41 @@ def load_checkpoint(path, map_location="cpu") -> dict:
     if int(state.get("version", 0)) > CHECKPOINT_VERSION:
         raise InputError(path, f"checkpoint version {state['version']} is newer than this pix2grasp")
     return state
+
+
+def run_checkpoints(path) -> list[Path]:
+    """The checkpoints a path names: a file itself, a run folder's ``best.pt``, or an ensemble's, one per member.
+
+    Parameters
+    ----------
+    path : str or Path
+        A checkpoint file, a run folder (``RUN/best.pt``) or the folder of a
+        run trained with ``members`` > 1 (``RUN/member_K/best.pt``).
+
+    Returns
+    -------
+    checkpoints : list of Path
+        One, or one per member in the order of K (of their seeds).
+
+    Raises
+    ------
+    InputError
+        A folder with neither.
+
+    Examples
+    --------
+    >>> run_checkpoints("run/best.pt")
+    [PosixPath('run/best.pt')]
+    """
+    path = Path(path)
+    if not path.is_dir():
+        return [path]
+    if (path / "best.pt").is_file():
+        return [path / "best.pt"]
+    members = sorted(path.glob("member_*/best.pt"), key=lambda p: int(p.parent.name.removeprefix("member_")))
+    if not members:
+        raise InputError(path, "a folder with no best.pt and no member_K/best.pt: not a trained run")
+    return members
 
 
 def checkpoint_info(path) -> dict:
@@ -465,6 +500,9 @@ def train(
         The run folder: ``config.json``, ``checkpoints/step_XXXXXXX.pt``,
         ``latest.pt``, ``best.pt``, ``metrics.parquet``, and ``samples/step_XXXXXXX.png``
         (validation inputs beside the generator's outputs, at each save).
+        With ``config.members`` > 1, one such folder per member,
+        ``run/member_K`` (:meth:`TrainConfig.member_configs`), trained one
+        after another; :func:`run_checkpoints` finds their ``best.pt``.
     config : TrainConfig
         Crop, size, style and medians are taken from the pairs.
     device : str
@@ -481,9 +519,24 @@ def train(
     Returns
     -------
     summary : dict
-        ``step``, ``seconds``, ``seconds_per_step``, last losses and metrics, paths.
+        ``step``, ``seconds``, ``seconds_per_step``, last losses and metrics, paths;
+        for an ensemble, ``members`` (each member's summary), ``seconds`` their sum.
+
+    References
+    ----------
+    The paper's training of Pix2Pix (eq. 6 to 9, by :func:`_train_step`).
+    Members that vote are an ensemble of independently seeded runs, not in
+    the paper.
     """
     from ...datasets.progress import progress as progress_bar
+
+    if config.members != 1:
+        members = [train(pairs, Path(run) / f"member_{k}", member, device=device, resume=resume, score_fn=score_fn,
+                         progress=progress, stop_after=stop_after)
+                   for k, member in enumerate(config.member_configs())]
+        seconds = sum(m["seconds"] for m in members)
+        return {"members": members, "step": min(m["step"] for m in members), "seconds": seconds,
+                "seconds_per_step": seconds / max(sum(m["step"] for m in members), 1), "best": None, "run": str(run)}
 
     rank, world, dev = _distributed(device)
     run = Path(run)
