@@ -256,7 +256,7 @@ def _config_option(name: str, *decls, **kw):
 @click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1 x 100, one "
                                             "target. An explicit recipe flag that contradicts it is an error.")
 @click.option("--device", default="auto", show_default=True, help="'auto' (CUDA when present), 'cpu', 'cuda', 'cuda:1'.")
-@click.option("--resume", is_flag=True, help="Continue RUN/latest.pt exactly.")
+@click.option("--resume", is_flag=True, help="Continue RUN/latest.pt exactly (each member's: RUN/member_K/latest.pt).")
 @click.pass_context
 @_library_call
 def train(ctx, pairs_dir, run, paper, device, resume, **options):

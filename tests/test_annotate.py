@@ -227,6 +227,8 @@ def test_models_vote_together_and_must_share_their_inputs(tiny_model, tiny_scene
 
 
 def test_a_run_of_several_members_trains_each_and_loads_as_one_ensemble(tiny_pairs, tiny_model, tmp_path):
+    from dataclasses import replace
+
     from pix2grasp.datasets.problems import InputError
     from pix2grasp.generators.pix2pix.inference import Pix2PixModel, load_models
 
@@ -244,6 +246,8 @@ def test_a_run_of_several_members_trains_each_and_loads_as_one_ensemble(tiny_pai
     assert Pix2PixModel(tiny_model.parent, "cpu").step == Pix2PixModel(tiny_model, "cpu").step
     with pytest.raises(InputError, match="ensemble of 2 members"):
         Pix2PixModel(tmp_path / "ens", "cpu")
+    with pytest.raises(InputError, match="holds an ensemble"):
+        train(tiny_pairs, tmp_path / "ens", replace(cfg, members=1), device="cpu", progress=False)
     (tmp_path / "empty").mkdir()
     with pytest.raises(InputError, match="not a trained run"):
         load_models(tmp_path / "empty", "cpu")

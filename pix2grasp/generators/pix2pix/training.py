@@ -528,18 +528,28 @@ def train(
     Members that vote are an ensemble of independently seeded runs, not in
     the paper.
     """
+    # A folder holds one run or one ensemble: run_checkpoints would read the one and miss the other.
+    if config.members != 1 and (Path(run) / "best.pt").is_file():
+        raise InputError(run, "holds one run (best.pt) already: train an ensemble into another folder")
+    if config.members == 1 and any(Path(run).glob("member_*/best.pt")):
+        raise InputError(run, "holds an ensemble (member_K/) already: train one run into another folder")
+    kw = dict(device=device, resume=resume, score_fn=score_fn, progress=progress, stop_after=stop_after)
+    if config.members == 1:
+        return _train_run(pairs, Path(run), config, label="train", **kw)
+    configs = config.member_configs()
+    members = [_train_run(pairs, Path(run) / f"member_{k}", member, label=f"train {k + 1}/{len(configs)}", **kw)
+               for k, member in enumerate(configs)]
+    seconds = sum(m["seconds"] for m in members)
+    return {"members": members, "step": min(m["step"] for m in members), "seconds": seconds,
+            "seconds_per_step": seconds / max(sum(m["step"] for m in members), 1), "best": None, "run": str(run)}
+
+
+def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_fn, progress, stop_after,
+               label: str) -> dict:
+    """One run of :func:`train` (``config.members`` is 1); ``label`` names its progress bar."""
     from ...datasets.progress import progress as progress_bar
 
-    if config.members != 1:
-        members = [train(pairs, Path(run) / f"member_{k}", member, device=device, resume=resume, score_fn=score_fn,
-                         progress=progress, stop_after=stop_after)
-                   for k, member in enumerate(config.member_configs())]
-        seconds = sum(m["seconds"] for m in members)
-        return {"members": members, "step": min(m["step"] for m in members), "seconds": seconds,
-                "seconds_per_step": seconds / max(sum(m["step"] for m in members), 1), "best": None, "run": str(run)}
-
     rank, world, dev = _distributed(device)
-    run = Path(run)
     data = PairData(pairs, "train")
     if len(data) == 0:
         raise InputError(pairs, "no training pairs")
@@ -558,7 +568,7 @@ def train(
     if world > 1:
         models.distribute(dev)
     target = min(step + (stop_after if stop_after is not None else cfg.steps - step), cfg.steps)
-    bar = progress_bar(target - step, "train", "step", enabled=progress and rank == 0)
+    bar = progress_bar(target - step, label, "step", enabled=progress and rank == 0)
     t0, start_step, losses = time.perf_counter(), step, {}
     while step < target:
         rng = np.random.default_rng([cfg.seed, step, rank])
