@@ -100,6 +100,10 @@ RECIPES = {
     # together. Three members are train's defaults (TrainConfig()): this row is `pix2grasp train`'s.
     "region sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", members=3)),
     "region sizes-as-drawn 5 seeds": dict(pairs=_PAIRS, train=dict(head="region", members=5)),
+    # Members 2 and 3 draw their own validation objects from the training folds (train --member-splits): the
+    # members learn from other objects and choose best.pt on others; the first member is the defaults' own.
+    "region sizes-as-drawn 3 seeds own splits": dict(pairs=_PAIRS, train=dict(head="region", members=3,
+                                                                           member_splits=True)),
     "region ngf32 sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", ngf=32, members=3)),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice

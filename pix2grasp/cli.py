@@ -252,6 +252,8 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("amp", "--amp/--no-amp")
 @_config_option("seed")
 @_config_option("members")
+@_config_option("member_splits", "--member-splits/--no-member-splits")
+@_config_option("val_seed")
 @_config_option("init", type=click.Path())
 @click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1 x 100, one "
                                             "target. An explicit recipe flag that contradicts it is an error.")

@@ -11,6 +11,7 @@ from pix2grasp.datasets.drawing import RectangleStyle
 from pix2grasp.datasets.problems import InputError
 from pix2grasp.generators.pix2pix.networks import count_parameters, define_D, define_G
 from pix2grasp.generators.pix2pix.config import TrainConfig
+from pix2grasp.generators.pix2pix.pairs import PairData
 from pix2grasp.generators.pix2pix.training import load_checkpoint, train
 
 
@@ -260,7 +261,6 @@ def test_init_takes_the_weights_and_starts_a_new_schedule(tiny_pairs, tmp_path):
 def test_depth_channel_reaches_the_generator(tiny_pairs, tiny_scenes, tmp_path):
     from pix2grasp.datasets.images import read_depth, read_rgb
     from pix2grasp.generators.pix2pix.inference import Pix2PixModel
-    from pix2grasp.generators.pix2pix.pairs import PairData
 
     data = PairData(tiny_pairs, "train")
     assert (tiny_pairs / "depth").is_dir() and (data.depth != 128).any()  # the scenes' depth was written
@@ -286,7 +286,6 @@ def test_the_grasp_prior_is_drawn_from_the_augmented_mask_and_reaches_the_genera
     from pix2grasp.datasets.images import read_rgb
     from pix2grasp.datasets.objects import centroid, grasp_prior, object_mask
     from pix2grasp.generators.pix2pix.inference import Pix2PixModel
-    from pix2grasp.generators.pix2pix.pairs import PairData
 
     data = PairData(tiny_pairs, "train")
     batch = data.batch([0, 1, 2, 3], np.random.default_rng(1), RectangleStyle(), 0.2, True, mask_channel=True,
@@ -346,3 +345,17 @@ def test_the_paper_flag_sets_the_papers_scale_where_no_flag_says_otherwise(tiny_
     assert r.exit_code == 0, r.output
     cfg = json.loads((tmp_path / "p" / "config.json").read_text())
     assert (cfg["head"], cfg["ngf"], cfg["steps"], cfg["batch_size"]) == ("image", 4, 2, 1)  # batch: the paper's
+
+
+def test_a_member_may_draw_its_own_validation_objects(tiny_pairs):
+    own = {s: PairData(tiny_pairs, s) for s in ("train", "val", "test")}
+    objects = {s: {r["object_id"] for r in d.rows} for s, d in own.items()}
+    draws = []
+    for seed in range(6):
+        new = {s: {r["object_id"] for r in PairData(tiny_pairs, s, val_seed=seed).rows} for s in ("train", "val", "test")}
+        assert len(new["val"]) == len(objects["val"]) and not new["val"] & new["train"]  # as many, none on two sides
+        assert new["train"] | new["val"] == objects["train"] | objects["val"] and new["test"] == objects["test"]
+        draws.append(frozenset(new["val"]))
+    assert len(set(draws)) > 1  # the seed draws other objects
+    cfgs = TrainConfig(members=3, member_splits=True).member_configs()
+    assert [(c.seed, c.val_seed, c.member_splits) for c in cfgs] == [(0, -1, False), (1, 1, False), (2, 2, False)]

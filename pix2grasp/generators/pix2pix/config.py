@@ -109,6 +109,11 @@ class TrainConfig:
     members: int = _opt(3, "Runs trained one after another on the same pairs with seeds seed, seed + 1, ..., each "
                            "into RUN/member_K with its own best.pt; `annotate -m RUN` lets them all vote. "
                            "1: one run, into RUN itself.")
+    member_splits: bool = _opt(False, "Every member after the first draws its own validation objects from the "
+                                      "pairs' train and val (--val-seed: its seed), so the members learn from and "
+                                      "choose best.pt on other objects.")
+    val_seed: int = _opt(-1, "Draw the pairs' validation objects anew with this seed (as many, from the same train "
+                             "and val pairs; test stays apart) before training. -1: the pairs' own split.")
     init: str = _opt("", "Start from this checkpoint's weights (G, and D where it fits) with a new optimiser and "
                          "schedule: fine-tuning, e.g. on real pairs after synthetic pre-training.")
     amp: bool = _opt(False, "Mixed precision on CUDA.")
@@ -144,6 +149,9 @@ class TrainConfig:
     def member_configs(self) -> list["TrainConfig"]:
         """The runs of this recipe: one per member, seeds ``seed + k``, each with ``members`` 1.
 
+        With ``member_splits``, member k > 0 also draws its validation objects
+        with ``val_seed = seed + k``; the first keeps this config's split.
+
         Returns
         -------
         configs : list of TrainConfig, length ``members``
@@ -157,10 +165,14 @@ class TrainConfig:
         --------
         >>> [(c.seed, c.members) for c in TrainConfig(seed=5).member_configs()]
         [(5, 1), (6, 1), (7, 1)]
+        >>> [c.val_seed for c in TrainConfig(member_splits=True).member_configs()]
+        [-1, 1, 2]
         """
         if self.members < 1:
             raise ValueError(f"members must be at least 1, got {self.members}")
-        return [replace(self, seed=self.seed + k, members=1) for k in range(self.members)]
+        return [replace(self, seed=self.seed + k, members=1, member_splits=False,
+                        val_seed=self.seed + k if self.member_splits and k > 0 else self.val_seed)
+                for k in range(self.members)]
 
     @property
     def median_plate_px(self) -> float:

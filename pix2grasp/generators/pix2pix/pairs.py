@@ -41,7 +41,7 @@ from ...datasets.splits import image_wise_split, object_wise_split
 from ...datasets.tables import write_table
 from .views import view_image, view_matrix
 
-__all__ = ["CROP_POLICIES", "PairData", "crop_for", "make_pairs", "nearest_to_centre", "stack_inputs"]
+__all__ = ["CROP_POLICIES", "PairData", "crop_for", "make_pairs", "nearest_to_centre", "redraw_validation", "stack_inputs"]
 
 CROP_POLICIES = ("object", "center", "labels")
 
@@ -217,6 +217,41 @@ def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_siz
     return rows
 
 
+def redraw_validation(rows: list[dict], seed: int, by_object: bool = True) -> list[dict]:
+    """The pairs with their validation objects drawn anew: as many, from the same train and val pairs.
+
+    Parameters
+    ----------
+    rows : list of dict
+        ``pairs.parquet`` rows (``split``, ``object_id``, ``image_id``).
+    seed : int
+    by_object : bool
+        Keep each object on one side (the pairs' ``--split object``); else each image.
+
+    Returns
+    -------
+    rows : list of dict
+        Copies; ``test`` pairs keep their split.
+
+    Examples
+    --------
+    >>> rows = [dict(split=s, object_id=o, image_id=o + "1") for s, o in
+    ...         [("train", "a"), ("train", "b"), ("val", "c"), ("train", "d"), ("test", "e")]]
+    >>> new = redraw_validation(rows, seed=3)
+    >>> [r["split"] for r in new].count("val"), new[-1]["split"]
+    (1, 'test')
+    """
+    pool = [i for i, r in enumerate(rows) if r["split"] in ("train", "val")]
+    keys = [(rows[i]["object_id"] or rows[i]["image_id"]) if by_object else rows[i]["image_id"] for i in pool]
+    objects = sorted(set(keys))
+    n_val = len({k for i, k in zip(pool, keys) if rows[i]["split"] == "val"})
+    assign = object_wise_split(keys, n_val / len(objects), 0.0, seed) if objects else []
+    out = [dict(r) for r in rows]
+    for i, part in zip(pool, assign):
+        out[i]["split"] = str(part)
+    return out
+
+
 class PairData:
     """Pairs held in memory as A images, masks and rectangle corners (crop pixels).
 
@@ -226,9 +261,11 @@ class PairData:
         A folder written by :func:`~.pairs.make_pairs`.
     split : str
         ``train``, ``val`` or ``test``.
+    val_seed : int
+        Draw the validation objects anew with this seed (:func:`redraw_validation`); -1: the pairs' own.
     """
 
-    def __init__(self, root, split: str = "train"):
+    def __init__(self, root, split: str = "train", val_seed: int = -1):
         self.root = Path(root)
         manifest = self.root / "pairs.parquet"
         if not manifest.is_file():
@@ -236,7 +273,10 @@ class PairData:
         table = pq.read_table(manifest)
         meta = json.loads((table.schema.metadata or {}).get(b"pix2grasp_pairs", b"{}"))
         self.meta = meta
-        rows = [r for r in table.to_pylist() if r["split"] == split]
+        rows = table.to_pylist()
+        if val_seed >= 0:
+            rows = redraw_validation(rows, val_seed, by_object=meta.get("split", "object") == "object")
+        rows = [r for r in rows if r["split"] == split]
         self.rows = rows
         n = len(rows)
         size = int(meta.get("size", 256))

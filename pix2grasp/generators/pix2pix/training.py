@@ -550,10 +550,10 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
     from ...datasets.progress import progress as progress_bar
 
     rank, world, dev = _distributed(device)
-    data = PairData(pairs, "train")
+    data = PairData(pairs, "train", config.val_seed)
     if len(data) == 0:
         raise InputError(pairs, "no training pairs")
-    val = PairData(pairs, "val")
+    val = PairData(pairs, "val", config.val_seed)
     h_train, w_train = _sides(data.corners)
     cfg = config.with_pairs(data.meta, np.median(h_train), np.median(w_train))
     style = RectangleStyle.from_dict(cfg.style)
