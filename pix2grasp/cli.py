@@ -267,8 +267,8 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
     The defaults are TrainConfig's (pix2grasp.generators.pix2pix.config): the recipe
     that won on real photographs (benchmarks/real_photos.py), three runs with seeds
     SEED, SEED + 1, SEED + 2 into RUN/member_0..2 that `annotate -m RUN` lets vote;
-    --paper gives the paper's recipe at its scale (ngf 64, batch 1, 100K steps, one
-    run into RUN unless given).
+    --paper gives the paper's recipe at its scale (ngf 64, batch 1, 100K steps and
+    one run, into RUN, unless given).
     """
     from click.core import ParameterSource
 

@@ -111,7 +111,7 @@ class TrainConfig:
                            "1: one run, into RUN itself.")
     member_splits: bool = _opt(False, "Every member after the first draws its own validation objects from the "
                                       "pairs' train and val (--val-seed: its seed), so the members learn from and "
-                                      "choose best.pt on other objects.")
+                                      "choose best.pt on other objects (off: on real photos it scored lower).")
     val_seed: int = _opt(-1, "Draw the pairs' validation objects anew with this seed (as many, from the same train "
                              "and val pairs; test stays apart) before training. -1: the pairs' own split.")
     init: str = _opt("", "Start from this checkpoint's weights (G, and D where it fits) with a new optimiser and "
