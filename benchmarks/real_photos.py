@@ -105,6 +105,8 @@ RECIPES = {
     "region sizes-as-drawn 3 seeds own splits": dict(pairs=_PAIRS, train=dict(head="region", members=3,
                                                                            member_splits=True)),
     "region ngf32 sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", ngf=32, members=3)),
+    # The defaults' three members on a schedule half as long again (the learning rate decays from step 1,500).
+    "region sizes-as-drawn 3 seeds 3000 steps": dict(pairs=_PAIRS, train=dict(head="region", members=3, steps=3000)),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
