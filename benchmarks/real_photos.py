@@ -97,7 +97,7 @@ RECIPES = {
     # validation chose: 25 % more objects to learn from, the step count still chosen on held-out objects.
     "region sizes-as-drawn refit": dict(pairs=_PAIRS, train=dict(head="region"), refit=True),
     # Ensembles (train --members, annotate -m RUN): runs with seeds 0, 1, 2, trained one after another, vote
-    # together. Three members are train's defaults (TrainConfig()): this row is `pix2grasp train`'s.
+    # together. Three members at 2,000 steps were train's defaults until 2026-12-17 (now 1,000 steps, below).
     "region sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", members=3)),
     "region sizes-as-drawn 5 seeds": dict(pairs=_PAIRS, train=dict(head="region", members=5)),
     # Members 2 and 3 draw their own validation objects from the training folds (train --member-splits): the
@@ -107,6 +107,8 @@ RECIPES = {
     "region ngf32 sizes-as-drawn 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", ngf=32, members=3)),
     # The defaults' three members on a schedule half as long again (the learning rate decays from step 1,500).
     "region sizes-as-drawn 3 seeds 3000 steps": dict(pairs=_PAIRS, train=dict(head="region", members=3, steps=3000)),
+    # train's defaults since 2026-12-17: the same runs as ``--steps 1000`` on "region sizes-as-drawn 3 seeds".
+    "region sizes-as-drawn 3 seeds 1000 steps": dict(pairs=_PAIRS, train=dict(head="region", members=3, steps=1000)),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
@@ -337,8 +339,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, required=True, help="The Cornell sample (pcd0100-pcd0159).")
     ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--recipes", nargs="*", default=["region sizes-as-drawn 3 seeds"], choices=list(RECIPES),
-                    help="Default: train's defaults (three members).")
+    ap.add_argument("--recipes", nargs="*", default=["region sizes-as-drawn 3 seeds 1000 steps"],
+                    choices=list(RECIPES), help="Default: train's defaults (three members, 1,000 steps).")
     ap.add_argument("--steps", type=int, help="Override the training steps of every recipe.")
     ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
     args = ap.parse_args()

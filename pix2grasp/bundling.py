@@ -3,7 +3,7 @@
 The recipe (:data:`BUNDLE_RECIPE`): synthetic scenes seen by the ``cornell``
 camera, with the ``photo`` look of real Cornell frames, are made and paired;
 one generator with ``train``'s default recipe (one member, not three: the
-file stays under 10 MB) is pre-trained on them, then
+file stays under 10 MB; the schedule lengths are the recipe's own) is pre-trained on them, then
 fine-tuned (``init``: weights only, a new optimiser and schedule) on the
 pairs of a real Cornell folder, and its final weights are exported in fp16
 with their provenance
@@ -73,7 +73,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     train(work / "real_pairs", work / "finetune", tuned, device="cpu", resume=True, score_fn=grasp_scores,
           progress=progress)
     echo(f"fine-tuned on {real}: {time.perf_counter() - t0:.0f} s")
-    recipe_fields = {k: v for k, v in asdict(cfg).items()
+    recipe_fields = {k: v for k, v in asdict(tuned).items()
                      if k not in ("style", "median_h", "median_w", "init", "size", "crop", "crop_size")}
     provenance = {
         "data": f"{r['scenes']} synthetic 'cornell'-camera scenes (seed {r['scene_seed']}, look {r['look']!r}), then "

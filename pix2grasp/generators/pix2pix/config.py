@@ -5,7 +5,7 @@ of ``benchmarks/real_photos.py`` (object-wise cross-validation on real
 Cornell photographs) at CPU scale: the region head (the rectangle's region,
 drawn as its outline), the object mask as a fourth input channel, extra L1
 weight on the rectangle's pixels, the best-of-6 L1 loss and L1 x 1000, with
-a small generator (ngf 16, ndf 16), batches of 4 and 2,000 steps, and the
+a small generator (ngf 16, ndf 16), batches of 4 and 1,000 steps, and the
 rectangles' sizes as the generator draws them (``refine='none'``), and the
 views' five best-supported rectangles ordered by a ranker learned from the
 training labels (``rank='learned'``, :mod:`pix2grasp.datasets.ranking`);
@@ -66,7 +66,7 @@ class TrainConfig:
     (64, 10)
     """
 
-    steps: int = _opt(2000, "Training steps.")
+    steps: int = _opt(1000, "Training steps.")
     save_every: int = _opt(250, "Validate and checkpoint every N steps.")
     patch: int = _opt(70, "PatchGAN receptive field, px: 70, 16 or 1 (pixel GAN).")
     ngf: int = _opt(16, "Generator width (filters in the first layer).")
