@@ -109,6 +109,9 @@ RECIPES = {
     "region sizes-as-drawn 3 seeds 3000 steps": dict(pairs=_PAIRS, train=dict(head="region", members=3, steps=3000)),
     # train's defaults since 2026-12-17: the same runs as ``--steps 1000`` on "region sizes-as-drawn 3 seeds".
     "region sizes-as-drawn 3 seeds 1000 steps": dict(pairs=_PAIRS, train=dict(head="region", members=3, steps=1000)),
+    # The same recipe with seeds 3, 4 and 5: a replication of the above, chosen after a look at the folds.
+    "region sizes-as-drawn 3 seeds 1000 steps seeds 3-5": dict(pairs=_PAIRS, train=dict(head="region", members=3,
+                                                                                          steps=1000, seed=3)),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
