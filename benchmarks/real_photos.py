@@ -22,6 +22,9 @@ the rectangle metric scores them against their Cornell positives. Rows:
   votes and by the run's ranker (``annotate --rank votes|learned``): the mean over checkpoints
   measures a recipe without the luck of ``best.pt``'s choice, and the count of checkpoints where the
   ranker is better or worse compares the two orders pair by pair;
+* ``the baseline ranked in`` - ``annotate --fallback ranked`` (runs with a ranker): the
+  baseline's rectangle competes with the generated ones in the ranker's order, with
+  ``best.pt`` and with every checkpoint (paired against the ranker alone);
 
 each as the mean over folds and the worst fold, with the smallest ``alone - baseline``
 over the folds. A recipe may pre-train on synthetic ``cornell``-camera scenes and
@@ -41,7 +44,8 @@ Run (one torch job at a time on a 2-core machine):
     python benchmarks/real_photos.py --data ../shared/data/cornell-sample --out /tmp/real
     python benchmarks/real_photos.py --data DATA --out /tmp/real --recipes "region 256px sizes-as-drawn" layer
 
-Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds.
+Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds (``--rescore`` scores
+them again from their cached runs, for columns added since).
 """
 
 from __future__ import annotations
@@ -112,6 +116,9 @@ RECIPES = {
     # The same recipe with seeds 3, 4 and 5: a replication of the above, chosen after a look at the folds.
     "region sizes-as-drawn 3 seeds 1000 steps seeds 3-5": dict(pairs=_PAIRS, train=dict(head="region", members=3,
                                                                                           steps=1000, seed=3)),
+    # A third seed set of the same recipe: with two sets 11.5 points apart, how far the defaults move by chance.
+    "region sizes-as-drawn 3 seeds 1000 steps seeds 6-8": dict(pairs=_PAIRS, train=dict(head="region", members=3,
+                                                                                          steps=1000, seed=6)),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
@@ -285,25 +292,34 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": " ".join(map(str, runs)),
            "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"])}
     options = recipe.get("annotate", {})
+    # The baseline's rectangle ranked among the generated ones needs the run's ranker.
+    ranked = best.get("ranker") is not None and TrainConfig.from_dict(best["config"]).rank == "learned"
     for tag, kw in (("alone", dict(route_mode="auto")), ("fallback", dict(route_mode="auto", fallback="geometric")),
                     ("translate", dict(route_mode="translate")), ("keep", dict(route_mode="keep")),
-                    ("latest", dict(route_mode="auto"))):
+                    ("latest", dict(route_mode="auto"))) + ((("ranked", dict(route_mode="auto", fallback="ranked")),)
+                                                            if ranked else ()):
         dest = work / f"annotate_{tag}"
         annotate(latest if tag == "latest" else model, held, dest, device="cpu", progress=False,
                  problems=Problems(echo=None), **options, **kw)
-        row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag != "fallback")
-    # Every saved checkpoint, by votes and by the run's ranker; a run without one falls back to votes.
-    every = {"votes": [], "learned": []}
+        row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag not in ("fallback", "ranked"))
+    # Every saved checkpoint, by votes and by the run's ranker (a run without one falls back to votes), and
+    # with the baseline ranked in.
+    every = {"votes": [], "learned": []} | ({"ranked": []} if ranked else {})
     for checkpoint in sorted((runs[0] / "checkpoints").glob("step_*.pt")):
         at_step = [r / "checkpoints" / checkpoint.name for r in runs]  # an ensemble's runs at the same step
         for order in every:
             dest = work / "every_checkpoint" / f"{checkpoint.stem}_{order}"
+            kw = dict(rank="learned", fallback="ranked") if order == "ranked" else dict(rank=order)
             annotate(at_step, held, dest, device="cpu", progress=False, problems=Problems(echo=None),
-                     route_mode="auto", rank=order, **options)
-            every[order].append(score(dest, held, pix2pix_only=True)[0])
+                     route_mode="auto", **options, **kw)
+            every[order].append(score(dest, held, pix2pix_only=order != "ranked")[0])
     votes, learned = np.array(every["votes"]), np.array(every["learned"])
     row.update(every_votes=float(votes.mean()), every_learned=float(learned.mean()), every_checkpoints=len(votes),
                every_better=int((learned > votes).sum()), every_worse=int((learned < votes).sum()))
+    if ranked:
+        with_base = np.array(every["ranked"])
+        row.update(every_ranked=float(with_base.mean()), every_ranked_better=int((with_base > learned).sum()),
+                   every_ranked_worse=int((with_base < learned).sum()))
     write_baseline(sorted((held / "01").glob("*r.png")), work / "baseline",
                    plate=TrainConfig.from_dict(best["config"]).median_plate_px)
     row["baseline"], row["baseline_correct"] = per_image(evaluate(work / "baseline", held,
@@ -335,6 +351,14 @@ def summarise(rows: list[dict]) -> dict:
         s[k] = float(np.mean([r[k] for r in rows]))
     for k in ("every_checkpoints", "every_better", "every_worse"):
         s[k] = int(sum(r[k] for r in rows))
+    if all("ranked" in r for r in rows):
+        s["ranked"], s["ranked_worst"] = float(np.mean([r["ranked"] for r in rows])), min(r["ranked"] for r in rows)
+        s["ranked_margin_worst"] = float(min(r["ranked"] - r["baseline"] for r in rows))
+        s["ranked_right"] = int(sum(sum(r["ranked_correct"].values()) for r in rows))
+        s["alone_right"] = int(sum(sum(r["alone_correct"].values()) for r in rows))
+        s["every_ranked"] = float(np.mean([r["every_ranked"] for r in rows]))
+        for k in ("every_ranked_better", "every_ranked_worse"):
+            s[k] = int(sum(r[k] for r in rows))
     return s
 
 
@@ -346,6 +370,8 @@ def main():
                     choices=list(RECIPES), help="Default: train's defaults (three members, 1,000 steps).")
     ap.add_argument("--steps", type=int, help="Override the training steps of every recipe.")
     ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
+    ap.add_argument("--rescore", action="store_true",
+                    help="Score finished folds again from their cached runs (columns added since they ran).")
     args = ap.parse_args()
     import torch
 
@@ -368,8 +394,8 @@ def main():
         tag = name if args.steps is None else f"{name}@{args.steps}"
         rows = []
         for fold in folds:
-            row = next((d for d in done if d["recipe"] == tag and d["fold"] == fold), None)
-            if row is None:
+            row = next((d for d in reversed(done) if d["recipe"] == tag and d["fold"] == fold), None)
+            if row is None or args.rescore:
                 row = run_fold(args.data, args.out, tag, recipe, objects, fold)
                 with results.open("a") as f:
                     f.write(json.dumps(row) + "\n")
@@ -382,6 +408,11 @@ def main():
         print(f"    every checkpoint (mean over folds): by votes {s['every_votes']:.1%}, by the ranker "
               f"{s['every_learned']:.1%}; the ranker better on {s['every_better']}, worse on {s['every_worse']} "
               f"of {s['every_checkpoints']} checkpoints", flush=True)
+        if "ranked" in s:
+            print(f"    the baseline ranked in (annotate --fallback ranked): {s['ranked']:.1%} ({s['ranked_worst']:.1%}), "
+                  f"margin min {s['ranked_margin_worst']:+.1%}, right {s['ranked_right']} of {s['alone_right']} "
+                  f"Pix2Pix alone; every checkpoint {s['every_ranked']:.1%}, better than the ranker alone on "
+                  f"{s['every_ranked_better']}, worse on {s['every_ranked_worse']}", flush=True)
         b = by_shape(rows, objects)
         print("    per shape (all folds): " + "; ".join(
             f"{k if k != 'alone' else 'auto'} regular {b[k + '_regular']:.1%} irregular {b[k + '_irregular']:.1%}"

@@ -5,7 +5,7 @@ import pytest
 from pix2grasp.annotator.annotate import label_image
 from pix2grasp.datasets.crop import SquareCrop
 from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
-from pix2grasp.datasets.geometry import params_to_corners
+from pix2grasp.datasets.geometry import angle_difference, params_to_corners
 from pix2grasp.datasets.ranking import FEATURES, GraspRanker, fit_ranker, rectangle_features
 
 
@@ -16,6 +16,15 @@ def _bar(length, width, angle, centre=(80, 60), size=(120, 160)):
     cv2.fillPoly(mask, [np.round(box).astype(np.int32)], 1)
     grasp = [centre[0], centre[1], angle + np.pi / 2, 0.4 * width, width + 12]
     return mask.astype(bool), np.asarray(grasp, float)
+
+
+def _bar_photo():
+    """A red bar on a light table, its grasp, a crop about it, a style and the crop of the photo."""
+    mask, grasp = _bar(100, 24, 0.0, centre=(160, 120), size=(240, 320))
+    img = np.full((240, 320, 3), 226, np.uint8)
+    img[mask] = (150, 30, 40)
+    crop = SquareCrop.centred((160, 120), 200, 128)
+    return img, grasp, crop, RectangleStyle(), crop.apply(img)
 
 
 @pytest.fixture(scope="module")
@@ -54,12 +63,7 @@ def test_a_ranker_round_trips_and_refuses_other_features(ranker):
 
 
 def test_label_image_puts_the_rankers_choice_before_the_votes(ranker):
-    mask, grasp = _bar(100, 24, 0.0, centre=(160, 120), size=(240, 320))
-    img = np.full((240, 320, 3), 226, np.uint8)
-    img[mask] = (150, 30, 40)
-    crop = SquareCrop.centred((160, 120), 200, 128)
-    style = RectangleStyle()
-    a = crop.apply(img)
+    img, grasp, crop, style, a = _bar_photo()
     across = crop.to_crop(params_to_corners(grasp))
     along = crop.to_crop(params_to_corners(grasp + [0, 0, np.pi / 2, 0, 40]))
     drawn = [draw_rectangles(a, along, style)] * 3 + [draw_rectangles(a, across, style)]  # 3 votes against 1
@@ -69,3 +73,22 @@ def test_label_image_puts_the_rankers_choice_before_the_votes(ranker):
     assert [x.support for x in ranked] == [1, 3] and ranked[0].rank_score > ranked[1].rank_score
     one = label_image(img, drawn, style, crop, refine_mode="none", ranker=ranker, max_labels=1)
     assert one[0].support == 1  # the ranker looks past max_labels: its pool is the best-supported few
+
+
+def test_the_baseline_ranked_in_comes_first_only_where_the_ranker_prefers_it(ranker):
+    img, grasp, crop, style, a = _bar_photo()
+    along = [draw_rectangles(a, crop.to_crop(params_to_corners(grasp + [0, 0, np.pi / 2, 0, 40])), style)] * 2
+    ranked = [x for x in label_image(img, along, style, crop, refine_mode="none", ranker=ranker,
+                                     fallback="ranked", median_h=10) if x.ok]
+    assert [x.source for x in ranked] == ["geometric", "pix2pix"]  # the generator closed along the bar
+    assert ranked[0].rank_score > 0.5 > ranked[1].rank_score
+    np.testing.assert_allclose(ranked[0].params[:2], [160, 120], atol=0.6)  # the baseline: centroid, across the bar
+    assert abs(angle_difference(ranked[0].params[2], np.pi / 2)) < 1e-6
+    only = [x for x in label_image(img, along, style, crop, refine_mode="none", ranker=ranker,
+                                   fallback="geometric", median_h=10) if x.ok]
+    assert [x.source for x in only] == ["pix2pix"]  # 'geometric' steps in only where Pix2Pix gave nothing
+    nothing = [x for x in label_image(img, [a, a], style, crop, ranker=ranker, fallback="ranked", median_h=10)
+               if x.ok]
+    assert [x.source for x in nothing] == ["geometric"]
+    with pytest.raises(ValueError, match="needs a ranker"):
+        label_image(img, along, style, crop, fallback="ranked")

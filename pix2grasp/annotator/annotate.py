@@ -15,7 +15,9 @@ above the geometric baseline (see ``benchmarks/ablate_pix2pix.py``). A
 candidate whose extraction failed is never a label; it stays in the Parquet
 with its status. With
 ``fallback='geometric'`` an image without a usable candidate gets the
-geometric baseline instead (``source = geometric``).
+geometric baseline instead (``source = geometric``); with ``fallback='ranked'``
+the baseline's rectangle also joins the ranker's pool and comes first where
+the ranker rates it above every Pix2Pix label.
 
 Outputs: ``OUT`` is a complete Cornell tree of the labelled images (see
 :mod:`pix2grasp.datasets.trees`: ``01/pcd0100r.png`` linked to the input,
@@ -52,10 +54,12 @@ from .extraction import extract_pose
 from .routing import ROUTES, refine, route, translate_to_centroid
 
 __all__ = ["Label", "extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image",
-           "write_baseline", "RANK_POOL"]
+           "write_baseline", "RANK_POOL", "FALLBACKS"]
 
 #: How many of the best-supported rectangles a ranker reorders: the rest have too few votes to be worth a look.
 RANK_POOL = 5
+#: What an image's labels fall back on: the geometric baseline when Pix2Pix gave none, or also where it ranks first.
+FALLBACKS = (None, "geometric", "ranked")
 
 
 def _rows(image_rel, image_id, params, status, score, source, route_name, rect_index, extra=None):
@@ -208,7 +212,7 @@ class Label:
     score : float
         Mean extraction score of the candidates that voted for it.
     source : str
-        ``pix2pix`` or ``geometric`` (the fallback).
+        ``pix2pix`` or ``geometric`` (the baseline's rectangle: the fallback, or ranked in).
     route : str
         ``translate`` (moved to the object's centroid) or ``keep``.
     route_reason : str
@@ -254,7 +258,11 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     refine_mode : {'fixed', 'measured', 'none'}
     median_h, median_w : float, optional
         Training medians in crop pixels (fixed refinement).
-    fallback : {None, 'geometric'}
+    fallback : {None, 'geometric', 'ranked'}
+        ``geometric``: an image without a Pix2Pix label gets the geometric
+        baseline's (``source = geometric``). ``ranked`` (needs ``ranker``):
+        the baseline's rectangle also competes with the Pix2Pix labels for
+        the ranker's order, and comes first where it is rated likelier right.
     max_labels : int
     mask : ndarray, shape (H, W), bool, optional
         The object mask of ``image`` when it is known (validation crops carry
@@ -278,6 +286,10 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     """
     if route_mode not in ROUTES:
         raise ValueError(f"route must be one of {', '.join(ROUTES)}, got {route_mode!r}")
+    if fallback not in FALLBACKS:
+        raise ValueError(f"fallback must be one of {FALLBACKS}, got {fallback!r}")
+    if fallback == "ranked" and ranker is None:
+        raise ValueError("fallback 'ranked' needs a ranker: a model trained with rank 'learned', not rank 'votes'")
     a = crop.apply(image)
     scale = 1.0 / crop.factor
     h_img = median_h * scale if median_h else None
@@ -299,14 +311,17 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
             chance = float(ranker.score(p[None], obj, shape)[0]) if ranker is not None and shape is not None else np.nan
             labels.append(Label(p, "ok", score, "pix2pix", "translate" if do_translate else "keep", why, support, mean,
                                 chance))
-        if ranker is not None:
-            order = np.argsort(-np.nan_to_num([lab.rank_score for lab in labels], nan=-1.0), kind="stable")
-            labels = [labels[i] for i in order[:max_labels]]
-    if not labels and fallback == "geometric":
-        shape = object_shape(mask if mask is not None else object_mask(image))
+    if fallback == "ranked" or (fallback == "geometric" and not labels):
+        obj = mask if mask is not None else object_mask(image)
+        shape = object_shape(obj)
         if shape is not None:
             p = geometric_grasp(shape, h=h_img or 20.0)  # the baseline: opening = the minor extent + clearance
-            labels.append(Label(p, "ok", 0.0, "geometric", "translate", "fallback", 0, p))
+            chance = float(ranker.score(p[None], obj, shape)[0]) if fallback == "ranked" else np.nan
+            labels.append(Label(p, "ok", 0.0, "geometric", "translate", "fallback", 0, p, chance))
+    if ranker is not None:
+        # Stable: a tie keeps the votes' order, and the baseline, appended last, loses it.
+        order = np.argsort(-np.nan_to_num([lab.rank_score for lab in labels], nan=-1.0), kind="stable")
+        labels = [labels[i] for i in order[:max_labels]]
     return labels + rejected
 
 
@@ -349,7 +364,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     shard : (i, n)
         Take images ``i, i + n, i + 2n, ...`` (for n machines); shard ``i``
         writes ``OUT/annotations/part-<i>-of-<n>.parquet``.
-    fallback : {None, 'geometric'}
+    fallback : {None, 'geometric', 'ranked'}
+        See :func:`label_image`; ``ranked`` needs the model's ranker.
     device : str
     depth_dir : str or Path, optional
         A folder of depth images, for images without depth beside them
@@ -384,6 +400,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     cfg = model.config
     refine_mode = refine_mode or cfg.refine
     ranker = model.ranker if (rank or cfg.rank) == "learned" else None
+    if fallback == "ranked" and ranker is None:
+        raise ValueError("fallback 'ranked' needs the model's ranker: rank 'learned' and a model trained with it")
     done_dir = out / ".done"
     todo = [f for f in files if not (done_dir / f"{names[f]}.json").is_file()]
     t0 = time.perf_counter()
