@@ -294,10 +294,11 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     options = recipe.get("annotate", {})
     # The baseline's rectangle ranked among the generated ones needs the run's ranker.
     ranked = best.get("ranker") is not None and TrainConfig.from_dict(best["config"]).rank == "learned"
-    for tag, kw in (("alone", dict(route_mode="auto")), ("fallback", dict(route_mode="auto", fallback="geometric")),
-                    ("translate", dict(route_mode="translate")), ("keep", dict(route_mode="keep")),
-                    ("latest", dict(route_mode="auto"))) + ((("ranked", dict(route_mode="auto", fallback="ranked")),)
-                                                            if ranked else ()):
+    for tag, kw in (("alone", dict(route_mode="auto", fallback=None)),
+                    ("fallback", dict(route_mode="auto", fallback="geometric")),
+                    ("translate", dict(route_mode="translate", fallback=None)),
+                    ("keep", dict(route_mode="keep", fallback=None)), ("latest", dict(route_mode="auto", fallback=None))
+                    ) + ((("ranked", dict(route_mode="auto", fallback="ranked")),) if ranked else ()):
         dest = work / f"annotate_{tag}"
         annotate(latest if tag == "latest" else model, held, dest, device="cpu", progress=False,
                  problems=Problems(echo=None), **options, **kw)
@@ -309,7 +310,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         at_step = [r / "checkpoints" / checkpoint.name for r in runs]  # an ensemble's runs at the same step
         for order in every:
             dest = work / "every_checkpoint" / f"{checkpoint.stem}_{order}"
-            kw = dict(rank="learned", fallback="ranked") if order == "ranked" else dict(rank=order)
+            kw = dict(rank="learned", fallback="ranked") if order == "ranked" else dict(rank=order, fallback=None)
             annotate(at_step, held, dest, device="cpu", progress=False, problems=Problems(echo=None),
                      route_mode="auto", **options, **kw)
             every[order].append(score(dest, held, pix2pix_only=order != "ranked")[0])

@@ -394,10 +394,12 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--rank", type=click.Choice(RANKS), default=None,
               help="'learned': each image's labels ordered by the ranker the model was trained with (the likeliest "
                    "right first); 'votes': the best-supported first. Default: the model's own (train --rank).")
-@click.option("--fallback", type=click.Choice(["none", "geometric", "ranked"]), default="none", show_default=True,
+@click.option("--fallback", type=click.Choice(["auto", "none", "geometric", "ranked"]), default="auto",
+              show_default=True,
               help="'geometric': an image with no usable generated rectangle gets the geometric baseline (centroid, "
                    "minor axis); 'ranked': the baseline's rectangle also competes with the generated ones in the "
-                   "ranker's order (needs --rank learned, the default).")
+                   "ranker's order (needs --rank learned); 'none': Pix2Pix's labels only; 'auto': 'ranked' when "
+                   "the labels are ordered by the model's ranker (the default models), else 'none'.")
 @click.option("--overlays", is_flag=True, help="Overlay PNGs and an HTML contact sheet.")
 @click.option("--shard", default="0/1", show_default=True, help="I/N: this machine's share of the images.")
 @click.option("--device", default="auto", show_default=True, help="'auto' (CUDA when present), 'cpu', 'cuda', ...")

@@ -202,6 +202,26 @@ def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp
     assert sorted(p.name for p in (tmp_path / "out" / "01").glob("*cpos.txt"))
 
 
+def test_annotate_ranks_the_baseline_in_by_default_where_the_model_has_a_ranker(tiny_scenes, tmp_path):
+    images = tmp_path / "images"
+    for s in list(CornellDataset(tiny_scenes))[:3]:
+        write_rgb(images / f"{s.image_id}r.png", s.read_image())
+    kw = dict(views=2, progress=False)
+
+    def labels(out, **more):
+        annotate(None, images, tmp_path / out, **kw, **more)
+        t = read_table(tmp_path / out / "annotations.parquet").to_pylist()
+        return [(r["image_id"], r["rect_index"], r["source"], round(r["x"], 3)) for r in t if r["status"] == "ok"]
+
+    default = labels("default")
+    assert default == labels("ranked", fallback="ranked")  # the bundled model carries a ranker
+    assert {src for _, _, src, _ in default} == {"pix2pix", "geometric"}  # the baseline came first or among the five
+    by_votes = labels("votes", rank="votes")  # no ranker: auto is Pix2Pix's labels alone
+    assert by_votes and {src for _, _, src, _ in by_votes} == {"pix2pix"}
+    with pytest.raises(ValueError, match="needs the model's ranker"):
+        annotate(None, images, tmp_path / "refused", rank="votes", fallback="ranked", **kw)
+
+
 def test_models_vote_together_and_must_share_their_inputs(tiny_model, tiny_scenes, tmp_path):
     from pix2grasp.generators.pix2pix.bundle import BUNDLED_MODEL
     from pix2grasp.generators.pix2pix.inference import load_models

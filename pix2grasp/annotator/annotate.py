@@ -16,8 +16,9 @@ candidate whose extraction failed is never a label; it stays in the Parquet
 with its status. With
 ``fallback='geometric'`` an image without a usable candidate gets the
 geometric baseline instead (``source = geometric``); with ``fallback='ranked'``
-the baseline's rectangle also joins the ranker's pool and comes first where
-the ranker rates it above every Pix2Pix label.
+(``annotate``'s default for a model with a ranker) the baseline's rectangle
+also joins the ranker's pool and comes first where the ranker rates it above
+every Pix2Pix label.
 
 Outputs: ``OUT`` is a complete Cornell tree of the labelled images (see
 :mod:`pix2grasp.datasets.trees`: ``01/pcd0100r.png`` linked to the input,
@@ -327,7 +328,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, overlays: bool = False,
-             shard: tuple[int, int] = (0, 1), fallback: str | None = None, device: str = "auto",
+             shard: tuple[int, int] = (0, 1), fallback: str | None = "auto", device: str = "auto",
              batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
              progress: bool = True) -> dict:
     """Label a folder of new object images with a trained model.
@@ -364,8 +365,12 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     shard : (i, n)
         Take images ``i, i + n, i + 2n, ...`` (for n machines); shard ``i``
         writes ``OUT/annotations/part-<i>-of-<n>.parquet``.
-    fallback : {None, 'geometric', 'ranked'}
-        See :func:`label_image`; ``ranked`` needs the model's ranker.
+    fallback : {'auto', None, 'geometric', 'ranked'}
+        See :func:`label_image`; ``ranked`` needs the model's ranker. ``auto``
+        (the default): ``ranked`` where the labels are ordered by the model's
+        ranker, else None (Pix2Pix's labels only). On the real-photo benchmark
+        the baseline ranked in is better than the ranker alone on 60 of 84
+        saved checkpoints and worse on 1 (``benchmarks/real_photos.py``).
     device : str
     depth_dir : str or Path, optional
         A folder of depth images, for images without depth beside them
@@ -400,6 +405,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     cfg = model.config
     refine_mode = refine_mode or cfg.refine
     ranker = model.ranker if (rank or cfg.rank) == "learned" else None
+    if fallback == "auto":
+        fallback = "ranked" if ranker is not None else None
     if fallback == "ranked" and ranker is None:
         raise ValueError("fallback 'ranked' needs the model's ranker: rank 'learned' and a model trained with it")
     done_dir = out / ".done"
