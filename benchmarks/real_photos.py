@@ -116,9 +116,12 @@ RECIPES = {
     # The same recipe with seeds 3, 4 and 5: a replication of the above, chosen after a look at the folds.
     "region sizes-as-drawn 3 seeds 1000 steps seeds 3-5": dict(pairs=_PAIRS, train=dict(head="region", members=3,
                                                                                           steps=1000, seed=3)),
-    # A third seed set of the same recipe: with two sets 11.5 points apart, how far the defaults move by chance.
+    # A third and a fourth seed set of the same recipe: with two sets 11.5 points apart, how far the defaults move
+    # by chance.
     "region sizes-as-drawn 3 seeds 1000 steps seeds 6-8": dict(pairs=_PAIRS, train=dict(head="region", members=3,
                                                                                           steps=1000, seed=6)),
+    "region sizes-as-drawn 3 seeds 1000 steps seeds 9-11": dict(pairs=_PAIRS, train=dict(head="region", members=3,
+                                                                                           steps=1000, seed=9)),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
@@ -411,8 +414,8 @@ def main():
               f"of {s['every_checkpoints']} checkpoints", flush=True)
         if "ranked" in s:
             print(f"    the baseline ranked in (annotate --fallback ranked): {s['ranked']:.1%} ({s['ranked_worst']:.1%}), "
-                  f"margin min {s['ranked_margin_worst']:+.1%}, right {s['ranked_right']} of {s['alone_right']} "
-                  f"Pix2Pix alone; every checkpoint {s['every_ranked']:.1%}, better than the ranker alone on "
+                  f"margin min {s['ranked_margin_worst']:+.1%}, {s['ranked_right']} images right (Pix2Pix alone "
+                  f"{s['alone_right']}); every checkpoint {s['every_ranked']:.1%}, better than the ranker alone on "
                   f"{s['every_ranked_better']}, worse on {s['every_ranked_worse']}", flush=True)
         b = by_shape(rows, objects)
         print("    per shape (all folds): " + "; ".join(

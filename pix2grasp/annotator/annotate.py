@@ -369,7 +369,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
         See :func:`label_image`; ``ranked`` needs the model's ranker. ``auto``
         (the default): ``ranked`` where the labels are ordered by the model's
         ranker, else None (Pix2Pix's labels only). On the real-photo benchmark
-        the baseline ranked in is better than the ranker alone on 60 of 84
+        the baseline ranked in is better than the ranker alone on 69 of 96
         saved checkpoints and worse on 1 (``benchmarks/real_photos.py``).
     device : str
     depth_dir : str or Path, optional
