@@ -297,14 +297,14 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     options = recipe.get("annotate", {})
     # The baseline's rectangle ranked among the generated ones needs the run's ranker.
     ranked = best.get("ranker") is not None and TrainConfig.from_dict(best["config"]).rank == "learned"
-    for tag, kw in (("alone", dict(route_mode="auto", fallback=None)),
-                    ("fallback", dict(route_mode="auto", fallback="geometric")),
-                    ("translate", dict(route_mode="translate", fallback=None)),
-                    ("keep", dict(route_mode="keep", fallback=None)), ("latest", dict(route_mode="auto", fallback=None))
-                    ) + ((("ranked", dict(route_mode="auto", fallback="ranked")),) if ranked else ()):
+    # Pix2Pix's labels alone (fallback None) unless a tag says otherwise.
+    for tag, kw in (("alone", dict(route_mode="auto")), ("fallback", dict(route_mode="auto", fallback="geometric")),
+                    ("translate", dict(route_mode="translate")), ("keep", dict(route_mode="keep")),
+                    ("latest", dict(route_mode="auto"))) + ((("ranked", dict(route_mode="auto", fallback="ranked")),)
+                                                            if ranked else ()):
         dest = work / f"annotate_{tag}"
         annotate(latest if tag == "latest" else model, held, dest, device="cpu", progress=False,
-                 problems=Problems(echo=None), **options, **kw)
+                 problems=Problems(echo=None), **{"fallback": None, **options, **kw})
         row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag not in ("fallback", "ranked"))
     # Every saved checkpoint, by votes and by the run's ranker (a run without one falls back to votes), and
     # with the baseline ranked in.
@@ -313,9 +313,9 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         at_step = [r / "checkpoints" / checkpoint.name for r in runs]  # an ensemble's runs at the same step
         for order in every:
             dest = work / "every_checkpoint" / f"{checkpoint.stem}_{order}"
-            kw = dict(rank="learned", fallback="ranked") if order == "ranked" else dict(rank=order, fallback=None)
+            kw = dict(rank="learned", fallback="ranked") if order == "ranked" else dict(rank=order)
             annotate(at_step, held, dest, device="cpu", progress=False, problems=Problems(echo=None),
-                     route_mode="auto", **options, **kw)
+                     route_mode="auto", **{"fallback": None, **options, **kw})
             every[order].append(score(dest, held, pix2pix_only=order != "ranked")[0])
     votes, learned = np.array(every["votes"]), np.array(every["learned"])
     row.update(every_votes=float(votes.mean()), every_learned=float(learned.mean()), every_checkpoints=len(votes),
