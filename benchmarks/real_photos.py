@@ -25,6 +25,9 @@ the rectangle metric scores them against their Cornell positives. Rows:
 * ``the baseline ranked in`` - ``annotate --fallback ranked`` (runs with a ranker): the
   baseline's rectangle competes with the generated ones in the ranker's order, with
   ``best.pt`` and with every checkpoint (paired against the ranker alone);
+* ``any of the ranked pool right`` - Pix2Pix alone, an image right where any of the
+  labels the ranker ordered is (the metric's top-5): what a perfect ranker of these
+  candidates would score, the headroom left to ranking;
 
 each as the mean over folds and the worst fold, with the smallest ``alone - baseline``
 over the folds. A recipe may pre-train on synthetic ``cornell``-camera scenes and
@@ -33,7 +36,8 @@ real photos), feed depth (``depth_channel``), say how labels are sized
 (``refine``: validation scores the sizes annotate will give) and ordered
 (``rank``: a ranker fitted on the training folds' labels, or votes alone), train
 again on all its training objects to the step validation chose (``refit``), make
-one pair per image (``targets``), or train several runs on the same pairs whose checkpoints
+one pair per image (``targets``), learn from a seeded share of the training folds' objects
+(``objects``: a learning curve), or train several runs on the same pairs whose checkpoints
 vote together, an ensemble (``annotate -m RUN``; its train minutes are the runs' sum): ``train``'s
 ``members`` (seeds ``seed``, ``seed + 1``, ..., as ``train --members`` makes them), and the
 recipe's ``members``, a list of train options, each trained with those seeds (runs of other
@@ -122,6 +126,17 @@ RECIPES = {
                                                                                           steps=1000, seed=6)),
     "region sizes-as-drawn 3 seeds 1000 steps seeds 9-11": dict(pairs=_PAIRS, train=dict(head="region", members=3,
                                                                                            steps=1000, seed=9)),
+    # A learning curve: the defaults trained on a half or three quarters of each fold's training objects (pairs'
+    # ``objects``: a seeded share, whole objects, the same ones for both seed sets of a share; each share is drawn
+    # on its own, so the half is not inside the three quarters), scored on the same held-out folds.
+    "region sizes-as-drawn 3 seeds 1000 steps half the objects": dict(
+        pairs={**_PAIRS, "objects": 0.5}, train=dict(head="region", members=3, steps=1000)),
+    "region sizes-as-drawn 3 seeds 1000 steps half the objects seeds 3-5": dict(
+        pairs={**_PAIRS, "objects": 0.5}, train=dict(head="region", members=3, steps=1000, seed=3)),
+    "region sizes-as-drawn 3 seeds 1000 steps three quarters of the objects": dict(
+        pairs={**_PAIRS, "objects": 0.75}, train=dict(head="region", members=3, steps=1000)),
+    "region sizes-as-drawn 3 seeds 1000 steps three quarters of the objects seeds 3-5": dict(
+        pairs={**_PAIRS, "objects": 0.75}, train=dict(head="region", members=3, steps=1000, seed=3)),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
@@ -166,6 +181,19 @@ def link_tree(data: Path, rows: list[dict], out: Path, labels: bool = True) -> P
                 link_or_copy(f, out / "01" / f.name)
     write_object_ids(out, {r["image_id"]: r["object_id"] for r in rows})
     return out
+
+
+def keep_objects(rows: list[dict], share: float, seed: int = 0) -> list[dict]:
+    """The rows of a seeded ``share`` of the objects in ``rows`` (at least two, one to validate on), whole objects.
+
+    The same share and seed keep the same objects whatever the training seed: a learning curve's points differ
+    in how much the model saw, its replications in how it trained.
+    """
+    if not 0.0 < share <= 1.0:
+        raise ValueError(f"share must be in (0, 1], got {share}")
+    ids = sorted({r["object_id"] for r in rows})
+    kept = set(np.random.default_rng(seed).choice(ids, size=max(2, round(share * len(ids))), replace=False))
+    return [r for r in rows if r["object_id"] in kept]
 
 
 def routing_accuracy(data: Path, rows: list[dict]) -> dict:
@@ -215,8 +243,11 @@ def _train_seconds(run: Path) -> float:
     return float(pq.read_table(run / "metrics.parquet", columns=["seconds"]).column("seconds").to_pylist()[-1])
 
 
-def score(annotations: Path, gt: Path, pix2pix_only: bool) -> tuple[float, dict]:
-    """Accuracy of an annotate run on ``gt``; with ``pix2pix_only`` the fallback's labels count as missing."""
+def score(annotations: Path, gt: Path, pix2pix_only: bool, top_k: int = 1) -> tuple[float, dict]:
+    """Accuracy of an annotate run on ``gt``; with ``pix2pix_only`` the fallback's labels count as missing.
+
+    ``top_k`` > 1: an image is right where any of its first ``top_k`` labels is (the metric's top-k).
+    """
     import pyarrow as pa
 
     from pix2grasp.datasets.convert import evaluate
@@ -226,7 +257,14 @@ def score(annotations: Path, gt: Path, pix2pix_only: bool) -> tuple[float, dict]
     table = read_table(annotations / "annotations.parquet")
     if pix2pix_only:
         table = table.filter(pa.array(np.array(table.column("source").to_pylist()) == "pix2pix"))
-    return per_image(evaluate(table, gt, problems=Problems(echo=None))[0])
+    return per_image(evaluate(table, gt, top_k=top_k, problems=Problems(echo=None))[0])
+
+
+def pool_accuracy(work: Path, held: Path) -> float:
+    """Pix2Pix alone, right where any label of an image's ranked pool is: what a perfect ranker would score."""
+    from pix2grasp.annotator.annotate import RANK_POOL
+
+    return score(work / "annotate_alone", held, pix2pix_only=True, top_k=RANK_POOL)[0]
 
 
 def per_image(result) -> tuple[float, dict]:
@@ -244,17 +282,19 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     from pix2grasp.generators.pix2pix.pairs import make_pairs
     from pix2grasp.generators.pix2pix.training import load_checkpoint, train
 
-    train_rows = [r for r in objects if r["fold"] != fold]
-    held_rows = [r for r in objects if r["fold"] == fold]
-    base = out / "data" / f"fold{fold}"
-    train_tree = link_tree(data, train_rows, base / "train")
-    held = link_tree(data, held_rows, base / "held")
     p = recipe["pairs"]
     targets = p.get("targets", "all")
+    share = p.get("objects", 1.0)
+    train_rows = keep_objects([r for r in objects if r["fold"] != fold], share)
+    held_rows = [r for r in objects if r["fold"] == fold]
+    base = out / "data" / f"fold{fold}"
+    some = "" if share == 1.0 else f"_objects{share:g}"
+    train_tree = link_tree(data, train_rows, base / f"train{some}")
+    held = link_tree(data, held_rows, base / "held")
 
     def fold_pairs(val_fraction: float, suffix: str = "") -> Path:
         """The training folds' pairs (made once), with this share of their objects for validation."""
-        dest = base / f"pairs_{p['crop_size']}_{p['size']}{'' if targets == 'all' else '_' + targets}{suffix}"
+        dest = base / f"pairs_{p['crop_size']}_{p['size']}{'' if targets == 'all' else '_' + targets}{some}{suffix}"
         if not (dest / "pairs.parquet").is_file():
             make_pairs(train_tree, dest, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
                        targets=targets, val_fraction=val_fraction, seed=0, progress=False)
@@ -317,6 +357,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
             annotate(at_step, held, dest, device="cpu", progress=False, problems=Problems(echo=None),
                      route_mode="auto", **{"fallback": None, **options, **kw})
             every[order].append(score(dest, held, pix2pix_only=order != "ranked")[0])
+    row["alone_pool"] = pool_accuracy(work, held)
     votes, learned = np.array(every["votes"]), np.array(every["learned"])
     row.update(every_votes=float(votes.mean()), every_learned=float(learned.mean()), every_checkpoints=len(votes),
                every_better=int((learned > votes).sum()), every_worse=int((learned < votes).sum()))
@@ -353,6 +394,8 @@ def summarise(rows: list[dict]) -> dict:
     s["margin_worst"] = float(min(r["alone"] - r["baseline"] for r in rows))
     for k in ("every_votes", "every_learned"):
         s[k] = float(np.mean([r[k] for r in rows]))
+    s["alone_pool"] = float(np.mean([r["alone_pool"] for r in rows]))
+    s["alone_pool_folds"] = [r["alone_pool"] for r in rows]
     for k in ("every_checkpoints", "every_better", "every_worse"):
         s[k] = int(sum(r[k] for r in rows))
     if all("ranked" in r for r in rows):
@@ -403,6 +446,9 @@ def main():
                 row = run_fold(args.data, args.out, tag, recipe, objects, fold)
                 with results.open("a") as f:
                     f.write(json.dumps(row) + "\n")
+            if "alone_pool" not in row:  # a row from before the column: its labels are on disk, no training needed
+                row["alone_pool"] = pool_accuracy(args.out / tag.replace(" ", "_") / f"fold{fold}",
+                                                  args.out / "data" / f"fold{fold}" / "held")
             rows.append(row)
         s = summarise(rows)
         print(f"{tag:24s} {s['alone']:6.1%} ({s['alone_worst']:5.1%}) {s['fallback']:6.1%} ({s['fallback_worst']:5.1%}) "
@@ -412,6 +458,8 @@ def main():
         print(f"    every checkpoint (mean over folds): by votes {s['every_votes']:.1%}, by the ranker "
               f"{s['every_learned']:.1%}; the ranker better on {s['every_better']}, worse on {s['every_worse']} "
               f"of {s['every_checkpoints']} checkpoints", flush=True)
+        print(f"    any of the ranked pool right (a perfect ranker): {s['alone_pool']:.1%} (folds "
+              + ", ".join(f"{x:.1%}" for x in s["alone_pool_folds"]) + ")", flush=True)
         if "ranked" in s:
             print(f"    the baseline ranked in (annotate --fallback ranked): {s['ranked']:.1%} ({s['ranked_worst']:.1%}), "
                   f"margin min {s['ranked_margin_worst']:+.1%}, {s['ranked_right']} images right (Pix2Pix alone "
