@@ -137,6 +137,9 @@ RECIPES = {
         pairs={**_PAIRS, "objects": 0.75}, train=dict(head="region", members=3, steps=1000)),
     "region sizes-as-drawn 3 seeds 1000 steps three quarters of the objects seeds 3-5": dict(
         pairs={**_PAIRS, "objects": 0.75}, train=dict(head="region", members=3, steps=1000, seed=3)),
+    # Three other quarters (``objects_seed``): is it fewer objects, or which ones, that the rows above measure?
+    "region sizes-as-drawn 3 seeds 1000 steps other three quarters of the objects": dict(
+        pairs={**_PAIRS, "objects": 0.75, "objects_seed": 1}, train=dict(head="region", members=3, steps=1000)),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
@@ -284,11 +287,11 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
 
     p = recipe["pairs"]
     targets = p.get("targets", "all")
-    share = p.get("objects", 1.0)
-    train_rows = keep_objects([r for r in objects if r["fold"] != fold], share)
+    share, drawn = p.get("objects", 1.0), p.get("objects_seed", 0)
+    train_rows = keep_objects([r for r in objects if r["fold"] != fold], share, drawn)
     held_rows = [r for r in objects if r["fold"] == fold]
     base = out / "data" / f"fold{fold}"
-    some = "" if share == 1.0 else f"_objects{share:g}"
+    some = "" if share == 1.0 else f"_objects{share:g}" + (f"_drawn{drawn}" if drawn else "")
     train_tree = link_tree(data, train_rows, base / f"train{some}")
     held = link_tree(data, held_rows, base / "held")
 
