@@ -263,6 +263,12 @@ def score(annotations: Path, gt: Path, pix2pix_only: bool, top_k: int = 1) -> tu
     return per_image(evaluate(table, gt, top_k=top_k, problems=Problems(echo=None))[0])
 
 
+def fold_dirs(out: Path, name: str, fold: str) -> tuple[Path, Path, Path]:
+    """A fold's data folder (its trees and pairs), its held-out tree, and the recipe's scoring folder for it."""
+    base = out / "data" / f"fold{fold}"
+    return base, base / "held", out / name.replace(" ", "_") / f"fold{fold}"
+
+
 def pool_accuracy(work: Path, held: Path) -> float:
     """Pix2Pix alone, right where any label of an image's ranked pool is: what a perfect ranker would score."""
     from pix2grasp.annotator.annotate import RANK_POOL
@@ -290,10 +296,10 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     share, drawn = p.get("objects", 1.0), p.get("objects_seed", 0)
     train_rows = keep_objects([r for r in objects if r["fold"] != fold], share, drawn)
     held_rows = [r for r in objects if r["fold"] == fold]
-    base = out / "data" / f"fold{fold}"
+    base, held, work = fold_dirs(out, name, fold)
     some = "" if share == 1.0 else f"_objects{share:g}" + (f"_drawn{drawn}" if drawn else "")
     train_tree = link_tree(data, train_rows, base / f"train{some}")
-    held = link_tree(data, held_rows, base / "held")
+    link_tree(data, held_rows, held)
 
     def fold_pairs(val_fraction: float, suffix: str = "") -> Path:
         """The training folds' pairs (made once), with this share of their objects for validation."""
@@ -325,7 +331,6 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         runs.append(run)
     # A pre-training the members share was trained once: its minutes count once.
     seconds += sum(_train_seconds(Path(init).parent) for init in inits if init)
-    work = out / name.replace(" ", "_") / f"fold{fold}"
     model, latest = [r / "best.pt" for r in runs], [r / "latest.pt" for r in runs]
     best = load_checkpoint(model[0])
     if recipe.get("refit"):
@@ -398,7 +403,6 @@ def summarise(rows: list[dict]) -> dict:
     for k in ("every_votes", "every_learned"):
         s[k] = float(np.mean([r[k] for r in rows]))
     s["alone_pool"] = float(np.mean([r["alone_pool"] for r in rows]))
-    s["alone_pool_folds"] = [r["alone_pool"] for r in rows]
     for k in ("every_checkpoints", "every_better", "every_worse"):
         s[k] = int(sum(r[k] for r in rows))
     if all("ranked" in r for r in rows):
@@ -450,8 +454,8 @@ def main():
                 with results.open("a") as f:
                     f.write(json.dumps(row) + "\n")
             if "alone_pool" not in row:  # a row from before the column: its labels are on disk, no training needed
-                row["alone_pool"] = pool_accuracy(args.out / tag.replace(" ", "_") / f"fold{fold}",
-                                                  args.out / "data" / f"fold{fold}" / "held")
+                _, held, work = fold_dirs(args.out, tag, fold)
+                row["alone_pool"] = pool_accuracy(work, held)
             rows.append(row)
         s = summarise(rows)
         print(f"{tag:24s} {s['alone']:6.1%} ({s['alone_worst']:5.1%}) {s['fallback']:6.1%} ({s['fallback_worst']:5.1%}) "
@@ -462,7 +466,7 @@ def main():
               f"{s['every_learned']:.1%}; the ranker better on {s['every_better']}, worse on {s['every_worse']} "
               f"of {s['every_checkpoints']} checkpoints", flush=True)
         print(f"    any of the ranked pool right (a perfect ranker): {s['alone_pool']:.1%} (folds "
-              + ", ".join(f"{x:.1%}" for x in s["alone_pool_folds"]) + ")", flush=True)
+              + ", ".join(f"{r['alone_pool']:.1%}" for r in rows) + ")", flush=True)
         if "ranked" in s:
             print(f"    the baseline ranked in (annotate --fallback ranked): {s['ranked']:.1%} ({s['ranked_worst']:.1%}), "
                   f"margin min {s['ranked_margin_worst']:+.1%}, {s['ranked_right']} images right (Pix2Pix alone "
