@@ -166,6 +166,18 @@ def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
     assert state["config"]["median_h"] > 0 and state["config"]["style"]["thickness"] == 2
 
 
+def test_without_validation_pairs_best_is_the_final_weights(tiny_scenes, tmp_path):
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
+
+    make_pairs(tiny_scenes, tmp_path / "pairs", size=64, crop_size=300, split="object", val_fraction=0.0,
+               progress=False)
+    train(tmp_path / "pairs", tmp_path / "run", _cfg(), device="cpu", progress=False)
+    best, latest = load_checkpoint(tmp_path / "run" / "best.pt"), load_checkpoint(tmp_path / "run" / "latest.pt")
+    assert best["step"] == latest["step"] == 6 and best["best"]["step"] == 6
+    for name, w in latest["generator"].items():
+        assert torch.equal(w, best["generator"][name]), name
+
+
 def test_bad_checkpoints_are_refused(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(InputError, match="not a readable checkpoint"):

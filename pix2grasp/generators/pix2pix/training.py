@@ -463,7 +463,7 @@ class _Checkpointer:
 
     def save(self, step: int, m: _Models, metrics: dict, sheet: np.ndarray | None = None) -> None:
         """Write this step's checkpoint, ``latest.pt``, the metrics row and the sample sheet;
-        ``best.pt`` when its accuracy (or -L1) is the best so far."""
+        ``best.pt`` when its accuracy (or -L1) is the best so far, every time when there is no validation."""
         if sheet is not None:
             write_rgb(self.run / "samples" / f"step_{step:07d}.png", sheet)
         _append_metrics(self.run / "metrics.parquet", metrics)
@@ -471,7 +471,8 @@ class _Checkpointer:
         state = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": step, "config": asdict(self.cfg),
                  **m.state(), "torch_rng": torch.get_rng_state(), "metrics": metrics, "best": self.best,
                  "ranker": self.ranker.to_dict() if self.ranker else None}
-        if self.best is None or key > self.best["key"]:
+        # Without validation pairs (val_l1 NaN) no step is better than another: best.pt is the latest weights.
+        if self.best is None or key > self.best["key"] or not np.isfinite(key):
             self.best = {"key": float(key), "step": step}
             state["best"] = self.best
             save_checkpoint(self.run / "best.pt", state)
@@ -512,7 +513,8 @@ def train(
     score_fn : callable, optional
         ``score_fn(fake, data, index, config, ranker=None) -> dict`` of validation
         metrics with at least ``accuracy`` (the annotator's); validation L1 is
-        always recorded. ``best.pt`` follows ``accuracy`` when given, else the L1.
+        always recorded. ``best.pt`` follows ``accuracy`` when given, else the L1;
+        pairs without a validation split (``val_fraction`` 0) make it the final weights.
     stop_after : int, optional
         Stop after this many steps of this call (tests use it to interrupt).
 
