@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import inspect
 import json
+import math
 import sys
 
 import click
@@ -289,7 +290,10 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
     for m in s.get("members", [s]):
         click.echo(f"trained to step {m['step']} in {m['seconds']:.0f} s ({m['seconds_per_step'] * 1000:.0f} ms/step)"
                    + (f": {m['run']}" if "members" in s else ""))
-        if m["best"]:
+        if m["best"] and not math.isfinite(m["best"]["key"]):
+            click.echo(f"no validation pairs: best.pt is the final weights, step {m['best']['step']} -> "
+                       f"{m['run']}/best.pt")
+        elif m["best"]:
             click.echo(f"best checkpoint: step {m['best']['step']} -> {m['run']}/best.pt")
     click.echo(f"wrote checkpoints, metrics.parquet -> {run}" +
                (f"; `pix2grasp annotate IMAGES OUT -m {run}` lets its {cfg.members} members vote" if "members" in s
@@ -324,7 +328,9 @@ def info(checkpoint, as_json):
         click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
                    f"w {c.median_w:.1f} px" + (f"; started from {c.init}" if c.init else ""))
         m = s["metrics"]
-        if m:
+        if m and not math.isfinite(m.get("val_l1", 0.0)):
+            click.echo("validation at this step: none (trained without validation pairs)")
+        elif m:
             click.echo("validation at this step: " + ", ".join(f"{k} {m[k]:.4g}" for k in
                                                                ("accuracy", "baseline_accuracy", "val_l1") if k in m))
         if s["best"]:

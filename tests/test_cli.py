@@ -95,6 +95,15 @@ def test_annotate_calibrate_and_check_commands(pipeline, tmp_path):
     assert "4 labels on 4 images" in out and (tmp_path / "check" / "report.html").is_file()
 
 
+def test_training_without_validation_pairs_says_best_is_the_final_weights(pipeline, tmp_path):
+    _ok(["pairs", pipeline / "scenes", tmp_path / "pairs", "--size", 64, "--crop-size", 200, "--split", "object",
+         "--val-fraction", 0])
+    out = _ok(["train", tmp_path / "pairs", tmp_path / "run", "--steps", 4, "--save-every", 2, "--ngf", 4, "--ndf", 4,
+               "--patch", 16, "--batch-size", 2, "--members", 1])
+    assert "no validation pairs: best.pt is the final weights, step 4" in out
+    assert "validation at this step: none" in _ok(["info", tmp_path / "run" / "best.pt"])
+
+
 def test_info_says_what_a_checkpoint_is(pipeline):
     import hashlib
 
