@@ -140,6 +140,28 @@ RECIPES = {
     # Three other quarters (``objects_seed``): is it fewer objects, or which ones, that the rows above measure?
     "region sizes-as-drawn 3 seeds 1000 steps other three quarters of the objects": dict(
         pairs={**_PAIRS, "objects": 0.75, "objects_seed": 1}, train=dict(head="region", members=3, steps=1000)),
+    # The validation split takes two objects from what the generator learns from, and which two moves the held-out
+    # folds (a per-object look at the rows above): the same members on every training object, the final weights.
+    "region sizes-as-drawn 3 seeds 1000 steps no validation": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000)),
+    "region sizes-as-drawn 3 seeds 1000 steps no validation seeds 3-5": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=3)),
+    "region sizes-as-drawn 3 seeds 1000 steps no validation seeds 6-8": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=6)),
+    "region sizes-as-drawn 3 seeds 1000 steps no validation seeds 9-11": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=9)),
+    # Bagging by object: each member on a three-quarter draw of its own (draws 0, 1, 2, each with its own
+    # validation objects), so that the ensemble learns from every object while each member sees three quarters.
+    "region sizes-as-drawn 3 seeds 1000 steps bagged three quarters of the objects": dict(
+        pairs={**_PAIRS, "objects": 0.75, "bagged": True}, train=dict(head="region", members=3, steps=1000)),
+    # Replications paired with full-data rows of the same seeds (seeds 3-5 and 6-8 above): against the defaults on
+    # every object, does a three-quarter draw gain on each seed set, or did two seed sets of 0-2 and one of 3-5 say
+    # more than they hold?
+    "region sizes-as-drawn 3 seeds 1000 steps other three quarters of the objects seeds 3-5": dict(
+        pairs={**_PAIRS, "objects": 0.75, "objects_seed": 1},
+        train=dict(head="region", members=3, steps=1000, seed=3)),
+    "region sizes-as-drawn 3 seeds 1000 steps three quarters of the objects seeds 6-8": dict(
+        pairs={**_PAIRS, "objects": 0.75}, train=dict(head="region", members=3, steps=1000, seed=6)),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
@@ -293,23 +315,26 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
 
     p = recipe["pairs"]
     targets = p.get("targets", "all")
-    share, drawn = p.get("objects", 1.0), p.get("objects_seed", 0)
-    train_rows = keep_objects([r for r in objects if r["fold"] != fold], share, drawn)
+    share = p.get("objects", 1.0)
     held_rows = [r for r in objects if r["fold"] == fold]
     base, held, work = fold_dirs(out, name, fold)
-    some = "" if share == 1.0 else f"_objects{share:g}" + (f"_drawn{drawn}" if drawn else "")
-    train_tree = link_tree(data, train_rows, base / f"train{some}")
     link_tree(data, held_rows, held)
 
-    def fold_pairs(val_fraction: float, suffix: str = "") -> Path:
-        """The training folds' pairs (made once), with this share of their objects for validation."""
+    def fold_pairs(val_fraction: float, suffix: str = "", drawn: int = p.get("objects_seed", 0)) -> Path:
+        """The pairs (made once) of the training folds' objects (the recipe's share of them, its ``drawn``-th
+        draw), with this share of those for validation."""
+        some = "" if share == 1.0 else f"_objects{share:g}" + (f"_drawn{drawn}" if drawn else "")
+        tree = link_tree(data, keep_objects([r for r in objects if r["fold"] != fold], share, drawn),
+                         base / f"train{some}")
         dest = base / f"pairs_{p['crop_size']}_{p['size']}{'' if targets == 'all' else '_' + targets}{some}{suffix}"
         if not (dest / "pairs.parquet").is_file():
-            make_pairs(train_tree, dest, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
+            make_pairs(tree, dest, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
                        targets=targets, val_fraction=val_fraction, seed=0, progress=False)
         return dest
 
-    pairs = fold_pairs(0.2)
+    # Without validation (``val_fraction`` 0) every training object is learned from; the final weights are the model.
+    val_fraction = p.get("val_fraction", 0.2)
+    pairs = fold_pairs(val_fraction, "" if val_fraction else "_all")
     # An ensemble trains one run per member on the same pairs (each of the recipe's members, train options over the
     # recipe's, in turn made into train's own members: other seeds); their checkpoints vote.
     members = [c for m in recipe.get("members", [{}])
@@ -317,21 +342,25 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     if len(members) > 1 and recipe.get("refit"):
         raise ValueError(f"{name}: an ensemble (members) cannot also refit")
     runs, seconds, inits = [], 0.0, set()
-    for cfg in members:
+    for k, cfg in enumerate(members):
         # The whole config, defaults too: a run made under other defaults is not reused.
         trained_as = json.dumps([p, asdict(cfg), recipe.get("pretrain")], sort_keys=True)
         run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
         if "pretrain" in recipe:
             cfg = replace(cfg, init=str(pretrain(out, base=replace(cfg, crop_size=p["crop_size"], size=p["size"]),
                                                   **recipe["pretrain"])))
-        train(pairs, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
+        # Bagged members learn from draws of their own (the recipe's draw, the next, ...): together, every object.
+        own = fold_pairs(val_fraction, "" if val_fraction else "_all", drawn=p.get("objects_seed", 0) + k) \
+            if p.get("bagged") else pairs
+        train(own, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
         (run.parent / "recipe.json").write_text(trained_as)
         seconds += _train_seconds(run)
         inits.add(cfg.init)
         runs.append(run)
     # A pre-training the members share was trained once: its minutes count once.
     seconds += sum(_train_seconds(Path(init).parent) for init in inits if init)
-    model, latest = [r / "best.pt" for r in runs], [r / "latest.pt" for r in runs]
+    latest = [r / "latest.pt" for r in runs]
+    model = [r / "best.pt" for r in runs] if val_fraction else latest
     best = load_checkpoint(model[0])
     if recipe.get("refit"):
         # Train again on all the fold's training objects, the validation ones too; the step validation chose.
@@ -420,8 +449,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, required=True, help="The Cornell sample (pcd0100-pcd0159).")
     ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--recipes", nargs="*", default=["region sizes-as-drawn 3 seeds 1000 steps"],
-                    choices=list(RECIPES), help="Default: train's defaults (three members, 1,000 steps).")
+    ap.add_argument("--recipes", nargs="*", default=["region sizes-as-drawn 3 seeds 1000 steps no validation"],
+                    choices=list(RECIPES), help="Default: the README's real-data recipe (train's defaults, three "
+                                                "members of 1,000 steps, on pairs without validation).")
     ap.add_argument("--steps", type=int, help="Override the training steps of every recipe.")
     ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
     ap.add_argument("--rescore", action="store_true",
