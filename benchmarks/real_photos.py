@@ -320,10 +320,11 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     base, held, work = fold_dirs(out, name, fold)
     link_tree(data, held_rows, held)
 
-    def fold_pairs(val_fraction: float, suffix: str = "", drawn: int = p.get("objects_seed", 0)) -> Path:
+    def fold_pairs(val_fraction: float, drawn: int = p.get("objects_seed", 0)) -> Path:
         """The pairs (made once) of the training folds' objects (the recipe's share of them, its ``drawn``-th
-        draw), with this share of those for validation."""
+        draw), with this share of those for validation (none: every object, the folder's ``_all``)."""
         some = "" if share == 1.0 else f"_objects{share:g}" + (f"_drawn{drawn}" if drawn else "")
+        suffix = "" if val_fraction else "_all"
         tree = link_tree(data, keep_objects([r for r in objects if r["fold"] != fold], share, drawn),
                          base / f"train{some}")
         dest = base / f"pairs_{p['crop_size']}_{p['size']}{'' if targets == 'all' else '_' + targets}{some}{suffix}"
@@ -334,7 +335,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
 
     # Without validation (``val_fraction`` 0) every training object is learned from; the final weights are the model.
     val_fraction = p.get("val_fraction", 0.2)
-    pairs = fold_pairs(val_fraction, "" if val_fraction else "_all")
+    pairs = fold_pairs(val_fraction)
     # An ensemble trains one run per member on the same pairs (each of the recipe's members, train options over the
     # recipe's, in turn made into train's own members: other seeds); their checkpoints vote.
     members = [c for m in recipe.get("members", [{}])
@@ -350,8 +351,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
             cfg = replace(cfg, init=str(pretrain(out, base=replace(cfg, crop_size=p["crop_size"], size=p["size"]),
                                                   **recipe["pretrain"])))
         # Bagged members learn from draws of their own (the recipe's draw, the next, ...): together, every object.
-        own = fold_pairs(val_fraction, "" if val_fraction else "_all", drawn=p.get("objects_seed", 0) + k) \
-            if p.get("bagged") else pairs
+        own = fold_pairs(val_fraction, drawn=p.get("objects_seed", 0) + k) if p.get("bagged") else pairs
         train(own, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
         (run.parent / "recipe.json").write_text(trained_as)
         seconds += _train_seconds(run)
@@ -360,13 +360,14 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     # A pre-training the members share was trained once: its minutes count once.
     seconds += sum(_train_seconds(Path(init).parent) for init in inits if init)
     latest = [r / "latest.pt" for r in runs]
+    # Named, not left to best.pt: runs trained before a18c62e kept best.pt at their first save without validation.
     model = [r / "best.pt" for r in runs] if val_fraction else latest
     best = load_checkpoint(model[0])
     if recipe.get("refit"):
         # Train again on all the fold's training objects, the validation ones too; the step validation chose.
         run = runs[0]
         refit = run.parent.with_name(run.parent.name + "-refit") / run.name
-        train(fold_pairs(0.0, "_all"), refit, cfg, device="cpu", resume=True, progress=False)
+        train(fold_pairs(0.0), refit, cfg, device="cpu", resume=True, progress=False)
         model, latest = [refit / "checkpoints" / f"step_{int(best['step']):07d}.pt"], [refit / "latest.pt"]
         seconds += _train_seconds(refit)
     row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": " ".join(map(str, runs)),
