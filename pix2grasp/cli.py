@@ -254,6 +254,7 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("seed")
 @_config_option("members")
 @_config_option("member_splits", "--member-splits/--no-member-splits")
+@_config_option("member_objects", type=click.FloatRange(0.0, 1.0, min_open=True))
 @_config_option("val_seed")
 @_config_option("init", type=click.Path())
 @click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1 x 100, one "
@@ -326,7 +327,9 @@ def info(checkpoint, as_json):
                    f"best-of {c.best_of}, L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, patch {c.patch}, "
                    f"refine {c.refine}, rank {c.rank}, ema {c.ema}, seed {c.seed}")
         click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
-                   f"w {c.median_w:.1f} px" + (f"; started from {c.init}" if c.init else ""))
+                   f"w {c.median_w:.1f} px" + (f"; started from {c.init}" if c.init else "")
+                   + (f"; learned from a draw of {c.member_objects:.0%} of the training objects (seed {c.seed})"
+                      if c.member_objects < 1 else ""))
         m = s["metrics"]
         if m and not math.isfinite(m.get("val_l1", 0.0)):
             click.echo("validation at this step: none (trained without validation pairs)")

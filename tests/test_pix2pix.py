@@ -371,3 +371,30 @@ def test_a_member_may_draw_its_own_validation_objects(tiny_pairs):
     assert len(set(draws)) > 1  # the seed draws other objects
     cfgs = TrainConfig(members=3, member_splits=True).member_configs()
     assert [(c.seed, c.val_seed, c.member_splits) for c in cfgs] == [(0, -1, False), (1, 1, False), (2, 2, False)]
+
+
+def test_members_may_learn_from_draws_of_their_own_objects(tiny_pairs, tmp_path):
+    everything = {r["object_id"] for r in PairData(tiny_pairs, "train").rows}
+    draws = []
+    for seed in range(6):
+        half = PairData(tiny_pairs, "train", share=0.5, share_seed=seed)
+        drawn = {r["object_id"] for r in half.rows}
+        assert drawn < everything and len(drawn) == round(0.5 * len(everything))
+        # Whole objects: every pair of a drawn object, none of the others.
+        assert len(half) == sum(r["object_id"] in drawn for r in PairData(tiny_pairs, "train").rows)
+        draws.append(frozenset(drawn))
+    assert len(set(draws)) > 1
+    # Each member of an ensemble learns (and fits its ranker) on the draw its own seed makes.
+    train(tiny_pairs, tmp_path / "bag", _cfg(steps=2, save_every=2, rank="learned", members=2, member_objects=0.5),
+          device="cpu", progress=False)
+    for k, seed in enumerate((3, 4)):
+        fitted = load_checkpoint(tmp_path / "bag" / f"member_{k}" / "latest.pt")
+        assert fitted["config"]["member_objects"] == 0.5 and fitted["config"]["seed"] == seed
+        assert fitted["ranker"]["images"] == len(PairData(tiny_pairs, "train", share=0.5,
+                                                          share_seed=seed).first_per_image())
+    from click.testing import CliRunner
+
+    from pix2grasp.cli import main
+
+    said = CliRunner().invoke(main, ["info", str(tmp_path / "bag" / "member_1" / "latest.pt")])
+    assert said.exit_code == 0 and "learned from a draw of 50% of the training objects (seed 4)" in said.output

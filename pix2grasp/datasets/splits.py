@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["image_wise_split", "object_wise_split", "k_folds"]
+__all__ = ["image_wise_split", "object_wise_split", "object_share", "k_folds"]
 
 
 def _fractions_to_counts(n: int, val_fraction: float, test_fraction: float) -> tuple[int, int]:
@@ -80,6 +80,47 @@ def object_wise_split(object_ids, val_fraction: float = 0.1, test_fraction: floa
     per_object = image_wise_split(len(objects), val_fraction, test_fraction, seed)
     return per_object[inverse]
 
+
+def object_share(object_ids, share: float, seed: int = 0, at_least: int = 1) -> np.ndarray:
+    """Which images belong to a seeded draw of a share of the objects, whole objects.
+
+    Bagging by object: runs given draws of their own learn from different
+    objects, and together from all of them.
+
+    Parameters
+    ----------
+    object_ids : array_like, shape (n,)
+        Object identity of each image (strings, or values read as strings).
+    share : float
+        Share of the distinct objects drawn, in (0, 1]; rounded to a count.
+    seed : int
+        The draw: the same ids, share and seed draw the same objects.
+    at_least : int
+        The fewest objects drawn (all of them when there are fewer).
+
+    Returns
+    -------
+    kept : ndarray of bool, shape (n,)
+        True where the image's object was drawn.
+
+    Raises
+    ------
+    ValueError
+        ``share`` is outside (0, 1].
+
+    Examples
+    --------
+    >>> kept = object_share(["a", "a", "b", "c", "d"], 0.5, seed=0)
+    >>> int(len({o for o, k in zip("aabcd", kept) if k})), bool(kept[0] == kept[1])
+    (2, True)
+    """
+    if not 0.0 < share <= 1.0:
+        raise ValueError(f"share must be in (0, 1], got {share}")
+    ids = np.asarray(object_ids, dtype=str)
+    objects = np.unique(ids)
+    count = min(len(objects), max(at_least, round(share * len(objects))))
+    drawn = np.random.default_rng(seed).choice(objects, size=count, replace=False) if count else objects
+    return np.isin(ids, drawn)
 
 def k_folds(n: int, k: int, groups=None, seed: int = 0) -> np.ndarray:
     """Fold number per image for k-fold cross-validation.

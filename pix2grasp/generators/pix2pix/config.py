@@ -112,6 +112,10 @@ class TrainConfig:
     member_splits: bool = _opt(False, "Every member after the first draws its own validation objects from the "
                                       "pairs' train and val (--val-seed: its seed), so the members learn from and "
                                       "choose best.pt on other objects (off: on real photos it scored lower).")
+    member_objects: float = _opt(1.0, "Share of the training pairs' objects each run learns from, a draw of its "
+                                      "own seeded by the run's seed (whole objects): the members of an ensemble "
+                                      "learn from different objects and together from all (bagging by object). "
+                                      "1: every object.")
     val_seed: int = _opt(-1, "Draw the pairs' validation objects anew with this seed (as many, from the same train "
                              "and val pairs; test stays apart) before training. -1: the pairs' own split.")
     init: str = _opt("", "Start from this checkpoint's weights (G, and D where it fits) with a new optimiser and "

@@ -37,7 +37,7 @@ from ...datasets.geometry import affine, corners_to_params
 from ...datasets.images import read_depth, read_rgb, write_rgb
 from ...datasets.objects import centroid, grasp_prior, object_mask
 from ...datasets.problems import InputError, Problems
-from ...datasets.splits import image_wise_split, object_wise_split
+from ...datasets.splits import image_wise_split, object_share, object_wise_split
 from ...datasets.tables import write_table
 from .views import view_image, view_matrix
 
@@ -263,9 +263,13 @@ class PairData:
         ``train``, ``val`` or ``test``.
     val_seed : int
         Draw the validation objects anew with this seed (:func:`redraw_validation`); -1: the pairs' own.
+    share : float
+        Keep this share of the split's objects (whole objects; images where the pairs were split by
+        image), a draw seeded by ``share_seed`` (:func:`~pix2grasp.datasets.splits.object_share`).
+    share_seed : int
     """
 
-    def __init__(self, root, split: str = "train", val_seed: int = -1):
+    def __init__(self, root, split: str = "train", val_seed: int = -1, share: float = 1.0, share_seed: int = 0):
         self.root = Path(root)
         manifest = self.root / "pairs.parquet"
         if not manifest.is_file():
@@ -277,6 +281,10 @@ class PairData:
         if val_seed >= 0:
             rows = redraw_validation(rows, val_seed, by_object=meta.get("split", "object") == "object")
         rows = [r for r in rows if r["split"] == split]
+        if share < 1.0:
+            by_object = meta.get("split", "object") == "object"
+            keys = [(r["object_id"] or r["image_id"]) if by_object else r["image_id"] for r in rows]
+            rows = [r for r, k in zip(rows, object_share(keys, share, share_seed)) if k]
         self.rows = rows
         n = len(rows)
         size = int(meta.get("size", 256))

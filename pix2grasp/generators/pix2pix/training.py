@@ -552,7 +552,7 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
     from ...datasets.progress import progress as progress_bar
 
     rank, world, dev = _distributed(device)
-    data = PairData(pairs, "train", config.val_seed)
+    data = PairData(pairs, "train", config.val_seed, share=config.member_objects, share_seed=config.seed)
     if len(data) == 0:
         raise InputError(pairs, "no training pairs")
     val = PairData(pairs, "val", config.val_seed)
