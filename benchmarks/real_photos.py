@@ -150,10 +150,30 @@ RECIPES = {
         pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=6)),
     "region sizes-as-drawn 3 seeds 1000 steps no validation seeds 9-11": dict(
         pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=9)),
+    # The four seed sets above voting together: twelve members (seeds 0 to 11), about 20 minutes a fold; and the
+    # same with the validated seed sets' runs (each member's best.pt).
+    "region sizes-as-drawn 12 seeds 1000 steps no validation": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=12, steps=1000)),
+    "region sizes-as-drawn 12 seeds 1000 steps": dict(pairs=_PAIRS, train=dict(head="region", members=12, steps=1000)),
     # Bagging by object: each member on a three-quarter draw of its own (draws 0, 1, 2, each with its own
     # validation objects), so that the ensemble learns from every object while each member sees three quarters.
     "region sizes-as-drawn 3 seeds 1000 steps bagged three quarters of the objects": dict(
         pairs={**_PAIRS, "objects": 0.75, "bagged": True}, train=dict(head="region", members=3, steps=1000)),
+    # The same bagging without validation objects: member k learns from all of draw k and keeps its final weights.
+    "region sizes-as-drawn 3 seeds 1000 steps bagged three quarters no validation": dict(
+        pairs={**_PAIRS, "objects": 0.75, "bagged": True, "val_fraction": 0.0},
+        train=dict(head="region", members=3, steps=1000)),
+    # The same as train's option (train --member-objects 0.75): each member draws its three quarters from every
+    # training object's pairs, seeded by its own seed (draws 3, 4, 5 for seeds 3-5, as ``objects_seed`` above).
+    "region sizes-as-drawn 3 seeds 1000 steps member objects 0.75 seeds 3-5": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0},
+        train=dict(head="region", members=3, steps=1000, member_objects=0.75, seed=3)),
+    "region sizes-as-drawn 3 seeds 1000 steps member objects 0.75 seeds 6-8": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0},
+        train=dict(head="region", members=3, steps=1000, member_objects=0.75, seed=6)),
+    "region sizes-as-drawn 3 seeds 1000 steps member objects 0.75 seeds 9-11": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0},
+        train=dict(head="region", members=3, steps=1000, member_objects=0.75, seed=9)),
     # Replications paired with full-data rows of the same seeds (seeds 3-5 and 6-8 above): against the defaults on
     # every object, does a three-quarter draw gain on each seed set, or did two seed sets of 0-2 and one of 3-5 say
     # more than they hold?
@@ -214,11 +234,10 @@ def keep_objects(rows: list[dict], share: float, seed: int = 0) -> list[dict]:
     The same share and seed keep the same objects whatever the training seed: a learning curve's points differ
     in how much the model saw, its replications in how it trained.
     """
-    if not 0.0 < share <= 1.0:
-        raise ValueError(f"share must be in (0, 1], got {share}")
-    ids = sorted({r["object_id"] for r in rows})
-    kept = set(np.random.default_rng(seed).choice(ids, size=max(2, round(share * len(ids))), replace=False))
-    return [r for r in rows if r["object_id"] in kept]
+    from pix2grasp.datasets.splits import object_share
+
+    kept = object_share([r["object_id"] for r in rows], share, seed, at_least=2)
+    return [r for r, k in zip(rows, kept) if k]
 
 
 def routing_accuracy(data: Path, rows: list[dict]) -> dict:
@@ -344,8 +363,10 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         raise ValueError(f"{name}: an ensemble (members) cannot also refit")
     runs, seconds, inits = [], 0.0, set()
     for k, cfg in enumerate(members):
-        # The whole config, defaults too: a run made under other defaults is not reused.
-        trained_as = json.dumps([p, asdict(cfg), recipe.get("pretrain")], sort_keys=True)
+        # The whole config, defaults too: a run made under other defaults is not reused. Every object
+        # (member_objects 1) is how runs trained before the option existed, and keeps their digests.
+        config = {k: v for k, v in asdict(cfg).items() if not (k == "member_objects" and v == 1.0)}
+        trained_as = json.dumps([p, config, recipe.get("pretrain")], sort_keys=True)
         run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
         if "pretrain" in recipe:
             cfg = replace(cfg, init=str(pretrain(out, base=replace(cfg, crop_size=p["crop_size"], size=p["size"]),
