@@ -108,6 +108,12 @@ def object_share(object_ids, share: float, seed: int = 0, at_least: int = 1) -> 
     ValueError
         ``share`` is outside (0, 1].
 
+    References
+    ----------
+    Not in the paper: bagging (Breiman, "Bagging predictors", Machine
+    Learning 1996), drawn over objects without replacement, as object-wise
+    splits keep an object's views together.
+
     Examples
     --------
     >>> kept = object_share(["a", "a", "b", "c", "d"], 0.5, seed=0)
@@ -119,8 +125,9 @@ def object_share(object_ids, share: float, seed: int = 0, at_least: int = 1) -> 
     ids = np.asarray(object_ids, dtype=str)
     objects = np.unique(ids)
     count = min(len(objects), max(at_least, round(share * len(objects))))
-    drawn = np.random.default_rng(seed).choice(objects, size=count, replace=False) if count else objects
+    drawn = np.random.default_rng(seed).choice(objects, size=count, replace=False)
     return np.isin(ids, drawn)
+
 
 def k_folds(n: int, k: int, groups=None, seed: int = 0) -> np.ndarray:
     """Fold number per image for k-fold cross-validation.
