@@ -167,6 +167,9 @@ RECIPES = {
     # best.pt chosen on its validation objects?
     "region sizes-as-drawn 3 seeds 1000 steps three quarters of the objects no validation": dict(
         pairs={**_PAIRS, "objects": 0.75, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000)),
+    "region sizes-as-drawn 3 seeds 1000 steps three quarters of the objects no validation seeds 3-5": dict(
+        pairs={**_PAIRS, "objects": 0.75, "val_fraction": 0.0},
+        train=dict(head="region", members=3, steps=1000, seed=3)),
     # The same as train's option (train --member-objects 0.75): each member draws its three quarters from every
     # training object's pairs, seeded by its own seed (draws 3, 4, 5 for seeds 3-5, as ``objects_seed`` above).
     "region sizes-as-drawn 3 seeds 1000 steps member objects 0.75 seeds 3-5": dict(
