@@ -351,10 +351,10 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         draw), with this share of those for validation (none: every object, the folder's ``_all``)."""
         some = "" if share == 1.0 else f"_objects{share:g}" + (f"_drawn{drawn}" if drawn else "")
         suffix = "" if val_fraction else "_all"
-        tree = link_tree(data, keep_objects([r for r in objects if r["fold"] != fold], share, drawn),
-                         base / f"train{some}")
         dest = base / f"pairs_{p['crop_size']}_{p['size']}{'' if targets == 'all' else '_' + targets}{some}{suffix}"
         if not (dest / "pairs.parquet").is_file():
+            tree = link_tree(data, keep_objects([r for r in objects if r["fold"] != fold], share, drawn),
+                             base / f"train{some}")
             make_pairs(tree, dest, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
                        targets=targets, val_fraction=val_fraction, seed=0, progress=False)
         return dest
@@ -372,7 +372,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     for k, cfg in enumerate(members):
         # The whole config, defaults too: a run made under other defaults is not reused. Every object
         # (member_objects 1) is how runs trained before the option existed, and keeps their digests.
-        config = {k: v for k, v in asdict(cfg).items() if not (k == "member_objects" and v == 1.0)}
+        config = {key: v for key, v in asdict(cfg).items() if not (key == "member_objects" and v == 1.0)}
         trained_as = json.dumps([p, config, recipe.get("pretrain")], sort_keys=True)
         run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
         if "pretrain" in recipe:

@@ -217,6 +217,11 @@ def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_siz
     return rows
 
 
+def _identity(row: dict, by_object: bool) -> str:
+    """What a pairs row is drawn by: its object (its image where it has none), or its image."""
+    return (row["object_id"] or row["image_id"]) if by_object else row["image_id"]
+
+
 def redraw_validation(rows: list[dict], seed: int, by_object: bool = True) -> list[dict]:
     """The pairs with their validation objects drawn anew: as many, from the same train and val pairs.
 
@@ -242,7 +247,7 @@ def redraw_validation(rows: list[dict], seed: int, by_object: bool = True) -> li
     (1, 'test')
     """
     pool = [i for i, r in enumerate(rows) if r["split"] in ("train", "val")]
-    keys = [(rows[i]["object_id"] or rows[i]["image_id"]) if by_object else rows[i]["image_id"] for i in pool]
+    keys = [_identity(rows[i], by_object) for i in pool]
     objects = sorted(set(keys))
     n_val = len({k for i, k in zip(pool, keys) if rows[i]["split"] == "val"})
     assign = object_wise_split(keys, n_val / len(objects), 0.0, seed) if objects else []
@@ -278,13 +283,13 @@ class PairData:
         meta = json.loads((table.schema.metadata or {}).get(b"pix2grasp_pairs", b"{}"))
         self.meta = meta
         rows = table.to_pylist()
+        by_object = meta.get("split", "object") == "object"
         if val_seed >= 0:
-            rows = redraw_validation(rows, val_seed, by_object=meta.get("split", "object") == "object")
+            rows = redraw_validation(rows, val_seed, by_object=by_object)
         rows = [r for r in rows if r["split"] == split]
         if share < 1.0:
-            by_object = meta.get("split", "object") == "object"
-            keys = [(r["object_id"] or r["image_id"]) if by_object else r["image_id"] for r in rows]
-            rows = [r for r, k in zip(rows, object_share(keys, share, share_seed)) if k]
+            kept = object_share([_identity(r, by_object) for r in rows], share, share_seed)
+            rows = [r for r, k in zip(rows, kept) if k]
         self.rows = rows
         n = len(rows)
         size = int(meta.get("size", 256))
