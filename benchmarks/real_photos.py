@@ -189,6 +189,13 @@ RECIPES = {
         train=dict(head="region", members=3, steps=1000, seed=3)),
     "region sizes-as-drawn 3 seeds 1000 steps three quarters of the objects seeds 6-8": dict(
         pairs={**_PAIRS, "objects": 0.75}, train=dict(head="region", members=3, steps=1000, seed=6)),
+    # One generator, as the bundled model is (it stays under 10 MB): the no-validation rows' members one at a time
+    # (the same runs), and the bundled model's photo-look pre-training under the same fine-tuning.
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k}": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000, seed=k)) for k in range(6)},
+    "region photo-pretrained sizes-as-drawn 1000 steps no validation": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000),
+        pretrain={**_PRETRAIN, "look": "photo"}),
     # In the region's L1 a pixel inside the target weighs 1 + edge_weight and one outside 1, so the head paints
     # where a rectangle is at least 1 / (2 + edge_weight) likely: at the default 10, labels drawn about twice
     # the positives' size. Lighter weights paint the likelier core.
