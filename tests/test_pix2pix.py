@@ -345,6 +345,23 @@ def test_export_keeps_the_generator_in_fp16_with_its_provenance_and_ranker(tiny_
     assert tuned["step"] == 3
 
 
+def test_make_model_learns_from_every_real_image_seeded_and_says_so(tiny_scenes, tmp_path):
+    from pix2grasp.bundling import make_bundled_model
+    from pix2grasp.datasets.images import list_images
+
+    def make(name):
+        return load_checkpoint(make_bundled_model(tiny_scenes, tmp_path / name, tmp_path / f"{name}.pt", steps=2,
+                                                  size=64, crop_size=300, progress=False, echo=lambda *_: None))
+
+    state = make("a")
+    p = state["provenance"]
+    assert state["step"] == 2 and p["steps"] == "2 steps, final weights" and "no validation split" in p["recipe"]
+    # No validation split: the ranker, fitted on the training images, saw every image of the folder.
+    assert state["ranker"]["images"] == len(list_images(tiny_scenes)) and "every one learned from" in p["data"]
+    assert not (tmp_path / "a" / "scenes").exists()  # no synthetic stage unless pretrain_steps asks for one
+    assert make("b")["provenance"]["weights_sha256"] == p["weights_sha256"]  # seeded: the same weights again
+
+
 def test_the_paper_flag_sets_the_papers_scale_where_no_flag_says_otherwise(tiny_pairs, tmp_path):
     import json
 
