@@ -189,6 +189,13 @@ RECIPES = {
         train=dict(head="region", members=3, steps=1000, seed=3)),
     "region sizes-as-drawn 3 seeds 1000 steps three quarters of the objects seeds 6-8": dict(
         pairs={**_PAIRS, "objects": 0.75}, train=dict(head="region", members=3, steps=1000, seed=6)),
+    # The largest objects (the red cereal box: 218-233 px across) do not fit a 200 px crop: the README's recipe on
+    # 240 px crops, the objects drawn smaller at the same 128 px.
+    "region sizes-as-drawn 3 seeds 1000 steps no validation crop 240": dict(
+        pairs={**_PAIRS, "crop_size": 240, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000)),
+    "region sizes-as-drawn 3 seeds 1000 steps no validation crop 240 seeds 3-5": dict(
+        pairs={**_PAIRS, "crop_size": 240, "val_fraction": 0.0},
+        train=dict(head="region", members=3, steps=1000, seed=3)),
     # One generator, as the bundled model is (it stays under 10 MB): the no-validation rows' members one at a time
     # (the same runs), and the bundled model's photo-look pre-training under the same fine-tuning.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k}": dict(
