@@ -199,7 +199,7 @@ RECIPES = {
     # One generator, as the bundled model is (it stays under 10 MB): the no-validation rows' members one at a time
     # (the same runs), and the bundled model's photo-look pre-training under the same fine-tuning.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k}": dict(
-        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000, seed=k)) for k in range(6)},
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000, seed=k)) for k in range(12)},
     "region photo-pretrained sizes-as-drawn 1000 steps no validation": dict(
         pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000),
         pretrain={**_PRETRAIN, "look": "photo"}),
