@@ -218,6 +218,16 @@ RECIPES = {
     # The three seeds of each, six runs voting together.
     "region sizes-as-drawn 3 seeds + moments 3 seeds": dict(pairs=_PAIRS, train=dict(head="region", members=3),
                                                             members=[{}, dict(moment_weight=0.5)]),
+    # Crops of 0.8 and 1 times the training side voting together (annotate --scales 0.8,1, its default since
+    # 2026-12-17): training's jitter shows objects at 1 / 1.12 of the crop's scale, which a crop of the training side
+    # alone never does. The same runs as the rows they name, annotated again.
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000, seed=k),
+        annotate=dict(scales=(0.8, 1.0))) for k in range(12)},
+    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=seed),
+        annotate=dict(scales=(0.8, 1.0))) for seed, sets in ((0, ""), (3, " seeds 3-5"), (6, " seeds 6-8"),
+                                                              (9, " seeds 9-11"))},
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
@@ -414,7 +424,9 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         seconds += _train_seconds(refit)
     row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": " ".join(map(str, runs)),
            "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"])}
-    options = recipe.get("annotate", {})
+    # One crop of the training side unless a recipe names its scales: every row measured before annotate's
+    # default became two crops (2026-12-17) was scored so.
+    options = {"scales": (1.0,), **recipe.get("annotate", {})}
     # The baseline's rectangle ranked among the generated ones needs the run's ranker.
     ranked = best.get("ranker") is not None and TrainConfig.from_dict(best["config"]).rank == "learned"
     # Pix2Pix's labels alone (fallback None) unless a tag says otherwise.

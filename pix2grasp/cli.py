@@ -11,7 +11,7 @@ import sys
 import click
 
 from .datasets.problems import InputError, Problems
-from .generators.pix2pix.config import HEADS, PAPER, PAPER_SCALE, RANKS, RECIPE_FIELDS, REFINES, TrainConfig
+from .generators.pix2pix.config import HEADS, PAPER, PAPER_SCALE, RANKS, RECIPE_FIELDS, REFINES, SCALES, TrainConfig
 
 
 def _library_call(command):
@@ -38,6 +38,14 @@ def _shard(value: str) -> tuple[int, int]:
     except ValueError:
         raise click.BadParameter(f"expected I/N, e.g. 0/4, got {value!r}") from None
     return i, n
+
+
+def _floats(value: str, name: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in value.split(","))
+    except ValueError:
+        raise click.BadParameter(f"expected numbers separated by commas, e.g. 0.8,1, got {value!r}",
+                                 param_hint=name) from None
 
 
 @click.group()
@@ -393,6 +401,9 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--samples", default=1, show_default=True, help="K stochastic generations, clustered and ranked.")
 @click.option("--views", default=8, show_default=True,
               help="Symmetries of each crop the generator also runs on (1-8); all outputs vote.")
+@click.option("--scales", default=",".join(f"{v:g}" for v in SCALES), show_default=True,
+              help="Crop sides the generator runs on, as shares of the training crop's, comma-separated; all "
+                   "outputs vote ('1': the training crop alone).")
 @click.option("--route", "route_mode", type=click.Choice(["auto", "translate", "keep"]), default="auto",
               show_default=True, help="'auto': move the label to the centroid of regular, solid objects (the paper's "
                                       "translation module); 'translate': always; 'keep': never.")
@@ -416,8 +427,8 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--depth", "depth_dir", type=click.Path(), default=None,
               help="Folder of depth images, for images without depth beside them.")
 @_library_call
-def annotate(images, out, checkpoint, samples, views, route_mode, refine_mode, rank, fallback, overlays, shard, device,
-             batch_size, depth_dir, problems):
+def annotate(images, out, checkpoint, samples, views, scales, route_mode, refine_mode, rank, fallback, overlays, shard,
+             device, batch_size, depth_dir, problems):
     """Label every image of IMAGES into OUT, with the bundled model or trained --checkpoint(s).
 
     OUT is a complete Cornell tree (images linked, cpos/cneg, d.tiff depth) with
@@ -425,7 +436,8 @@ def annotate(images, out, checkpoint, samples, views, route_mode, refine_mode, r
     """
     from .annotator.annotate import annotate as annotate_
 
-    s = annotate_(list(checkpoint), images, out, samples=samples, views=views, route_mode=route_mode,
+    s = annotate_(list(checkpoint), images, out, samples=samples, views=views, scales=_floats(scales, "--scales"),
+                  route_mode=route_mode,
                   refine_mode=refine_mode, rank=rank, overlays=overlays, shard=_shard(shard),
                   fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
                   depth_dir=depth_dir, problems=problems)

@@ -11,7 +11,7 @@ from pix2grasp.annotator.annotate import annotate, cluster_candidates, label_ima
 from pix2grasp.cli import main
 from pix2grasp.datasets import CornellDataset, read_cornell_rectangles
 from pix2grasp.datasets.crop import SquareCrop
-from pix2grasp.datasets.geometry import params_to_corners
+from pix2grasp.datasets.geometry import angle_difference, params_to_corners
 from pix2grasp.datasets.images import write_rgb
 from pix2grasp.datasets.tables import read_table
 from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
@@ -123,7 +123,7 @@ def test_each_view_is_generated_on_the_turned_crop_and_mapped_back(tiny_model, t
     from pix2grasp.generators.pix2pix.views import undo_view, view_image
 
     model = Pix2PixModel(tiny_model, "cpu")
-    *_, nets = model.read_batch(list_images(tiny_scenes / "01")[:2], Problems(echo=None))
+    *_, (nets,) = model.read_batch(list_images(tiny_scenes / "01")[:2], Problems(echo=None))
     for k in (1, 6):
         by_hand = undo_view(model.generate([view_image(n, k) for n in nets]), k)
         assert np.abs(model.generate(nets, view=k).astype(int) - by_hand).max() <= 1
@@ -148,6 +148,49 @@ def test_label_image_clusters_samples_and_maps_back():
     clusters = cluster_candidates(np.array([[0, 0, 0, 1, 1], [1, 0, 0.1, 1, 1], [50, 50, 1, 1, 1.0]]),
                                   np.array([0.9, 0.8, 0.7]), distance=5)
     assert [c[1] for c in clusters] == [2, 1]
+
+
+def test_crops_of_several_sizes_vote_in_the_image_frame():
+    img = np.full((240, 320, 3), 226, np.uint8)
+    img[100:140, 120:200] = (150, 30, 40)
+    style = RectangleStyle()
+    wide, tight = SquareCrop.centred((160, 120), 200, 128), SquareCrop.centred((160, 120), 160, 128)
+    truth = params_to_corners([150, 118, np.pi / 2, 14, 56])
+    drawn = [draw_rectangles(c.apply(img), c.to_crop(truth), style) for c in (wide, tight)]
+    labels = [x for x in label_image(img, drawn, style, [wide, tight], refine_mode="none", route_mode="keep") if x.ok]
+    # One rectangle in two frames reads back as one label both crops voted for, where it lies in the image.
+    assert len(labels) == 1 and labels[0].support == 2
+    assert labels[0].params[[0, 1, 3, 4]] == pytest.approx([150, 118, 14, 56], abs=1.5)
+    assert angle_difference(labels[0].params[2], np.pi / 2) < 0.05
+    # Read against one crop only, the tight crop's drawing is 200 / 160 too wide: the frames are not interchangeable.
+    mixed = [x for x in label_image(img, drawn, style, wide, refine_mode="none", route_mode="keep") if x.ok]
+    assert mixed[0].params[4] == pytest.approx((56 + 56 * 200 / 160) / 2, abs=1.5)
+    with pytest.raises(ValueError, match="1 crops for 2 candidates"):
+        label_image(img, drawn, style, [wide])
+    # Fixed sizes come from the first crop's pixels.
+    fixed = [x for x in label_image(img, drawn[::-1], style, [tight, wide], median_h=10, route_mode="keep") if x.ok]
+    assert fixed[0].params[3] == pytest.approx(10 * 160 / 128)
+
+
+def test_annotate_runs_every_view_on_every_scale(tiny_model, tiny_scenes, tmp_path):
+    from pix2grasp.generators.pix2pix.inference import Pix2PixModel
+
+    model = Pix2PixModel(tiny_model, "cpu")
+    image = next(tiny_scenes.rglob("*r.png"))
+    _, _, crops, _, nets = model.read_batch([image], None, scales=(0.8, 1.0))
+    assert [c[0].size for c in crops] == [round(0.8 * model.config.crop_size), model.config.crop_size]
+    assert len(nets) == 2 and nets[0][0].shape == nets[1][0].shape
+    counts = {}
+    for scales in ((1.0,), (0.8, 1.0)):
+        annotate(tiny_model, image.parent, tmp_path / str(len(scales)), views=2, scales=scales, fallback=None,
+                 progress=False)
+        t = read_table(tmp_path / str(len(scales)) / "annotations.parquet").to_pylist()
+        # Every generated crop is a candidate: voted into a label (its support) or rejected with a status.
+        counts[scales] = sum(r["support"] if r["status"] == "ok" else 1 for r in t if r["source"] == "pix2pix")
+    n = len(list(image.parent.glob("*r.png")))
+    assert counts == {(1.0,): n * 2, (0.8, 1.0): n * 2 * 2}
+    with pytest.raises(ValueError, match="scales"):
+        annotate(tiny_model, image.parent, tmp_path / "none", scales=(), progress=False)
 
 
 def test_validation_scores_a_known_case_exactly(tiny_pairs):

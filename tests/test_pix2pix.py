@@ -289,7 +289,7 @@ def test_depth_channel_reaches_the_generator(tiny_pairs, tiny_scenes, tmp_path):
     image = next(tiny_scenes.rglob("*r.png"))
     _, _, net = model.prepare(read_rgb(image), read_depth(image.with_name(image.name.replace("r.png", "d.tiff"))))
     assert net.shape == (64, 64, 4) and (net[..., 3] != 128).any()
-    files, _, _, _, nets = model.read_batch([image], None)
+    files, _, _, _, (nets,) = model.read_batch([image], None)
     assert np.array_equal(nets[0], net)  # read_batch finds the depth beside the image
 
 

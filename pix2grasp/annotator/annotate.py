@@ -1,8 +1,9 @@
 """From images to labels: ``extract`` (rectangles already drawn) and ``annotate`` (the whole pipeline).
 
-``annotate`` runs, per image: the checkpoint's crop, the generator (on
-``views`` symmetries of the crop, each output turned back, and K stochastic
-samples with ``samples > 1``), pose extraction, the mapping back to the
+``annotate`` runs, per image: the checkpoint's crop at each of ``scales``
+(windows of 0.8 and 1 times the training crop's side by default), the
+generator (on ``views`` symmetries of each crop, each output turned back,
+and K stochastic samples with ``samples > 1``), pose extraction, the mapping back to the
 image's pixels, the object mask and centroid, routing (regular/irregular),
 translation of regular objects to the centroid, and refinement of h and w.
 Candidates from all outputs are clustered by position and angle and ranked
@@ -11,7 +12,11 @@ a model trained with ``rank='learned'`` then orders the :data:`RANK_POOL`
 best-supported ones by its ranker (:mod:`pix2grasp.datasets.ranking`), the
 likeliest right first.
 Voting over the eight views is the default: it is what lifts the generator
-above the geometric baseline (see ``benchmarks/ablate_pix2pix.py``). A
+above the geometric baseline (see ``benchmarks/ablate_pix2pix.py``). The two
+crop sizes bracket the scale training shows objects at: its jitter enlarges
+each training crop by ``1 + jitter`` (1.12) before cutting a window of the
+network's size, so a crop of the training side alone shows every object
+smaller than any training input did. A
 candidate whose extraction failed is never a label; it stays in the Parquet
 with its status. With
 ``fallback='geometric'`` an image without a usable candidate gets the
@@ -51,6 +56,7 @@ from ..datasets.problems import InputError, Problems
 from ..datasets.ranking import GraspRanker
 from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_shard, write_table
 from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entry
+from ..generators.pix2pix.config import SCALES
 from .extraction import extract_pose
 from .routing import ROUTES, refine, route, translate_to_centroid
 
@@ -253,12 +259,13 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     candidates : list of ndarray, shape (S, S, 3)
         Generated crops (one per sample and view), each in the frame of ``crop``.
     style : RectangleStyle
-    crop : SquareCrop
-        The crop the candidates were generated in.
+    crop : SquareCrop or sequence of SquareCrop
+        The crop the candidates were generated in, or one crop per candidate
+        (crops of several sizes vote together: ``annotate(scales=...)``).
     route_mode : {'auto', 'translate', 'keep'}
     refine_mode : {'fixed', 'measured', 'none'}
     median_h, median_w : float, optional
-        Training medians in crop pixels (fixed refinement).
+        Training medians in pixels of the (first) crop (fixed refinement).
     fallback : {None, 'geometric', 'ranked'}
         ``geometric``: an image without a Pix2Pix label gets the geometric
         baseline's (``source = geometric``). ``ranked`` (needs ``ranker``):
@@ -291,16 +298,27 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         raise ValueError(f"fallback must be one of {FALLBACKS}, got {fallback!r}")
     if fallback == "ranked" and ranker is None:
         raise ValueError("fallback 'ranked' needs a ranker: a model trained with rank 'learned', not rank 'votes'")
-    a = crop.apply(image)
-    scale = 1.0 / crop.factor
+    several = isinstance(crop, (list, tuple))
+    frames = list(crop) if several else [crop] * len(candidates)
+    if len(frames) != len(candidates) or (several and not frames):
+        raise ValueError(f"{len(frames)} crops for {len(candidates)} candidates: give one crop, or one per candidate")
+    scale = 1.0 / (frames[0] if several else crop).factor
     h_img = median_h * scale if median_h else None
     w_img = median_w * scale if median_w else None
-    corners, scores, statuses = extract_candidates(candidates, a, style, filled=filled)
+    found, scores, statuses = [], [], []
+    for frame in dict.fromkeys(frames):  # each crop's candidates read against that crop's own pixels
+        group = [c for c, f in zip(candidates, frames) if f == frame]
+        corners, score, status = extract_candidates(group, frame.apply(image), style, filled=filled)
+        found.append(frame.to_source(corners))
+        scores.append(score)
+        statuses += status
     nothing = np.full(5, np.nan)
     rejected = [Label(nothing, st, 0.0, "pix2pix", "", "", 1, nothing) for st in statuses]
     labels = []
+    corners = np.concatenate(found) if found else np.zeros((0, 4, 2))
+    scores = np.concatenate(scores) if scores else np.zeros(0)
     if len(corners):
-        params = corners_to_params(crop.to_source(corners))
+        params = corners_to_params(corners)
         pool = max(max_labels, RANK_POOL) if ranker is not None else max_labels
         for mean, support, score in vote(params, scores)[:pool]:
             obj = mask if mask is not None else object_mask(image, point=mean[:2])
@@ -326,7 +344,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     return labels + rejected
 
 
-def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route_mode: str = "auto",
+def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, overlays: bool = False,
              shard: tuple[int, int] = (0, 1), fallback: str | None = "auto", device: str = "auto",
              batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
@@ -350,7 +368,16 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     views : int
         1-8: the generator also runs on that many symmetries of each crop
         (:data:`~pix2grasp.generators.pix2pix.views.VIEW_ORDER`), mapped back; all
-        ``models * samples * views`` outputs vote.
+        ``models * samples * views * len(scales)`` outputs vote.
+    scales : sequence of float
+        Sides of the crops the generator runs on, as shares of the training
+        crop's (:meth:`~pix2grasp.generators.pix2pix.inference.Pix2PixModel.crop`);
+        every crop's outputs vote together. The default,
+        :data:`~pix2grasp.generators.pix2pix.config.SCALES`, brackets
+        the scale training's jitter shows objects at (1 / 1.12 of the crop):
+        Pix2Pix alone on the real-photo benchmark, one generator of 1,000 steps
+        over twelve seeds, 77.7 % against 72.4 % with ``(1.0,)`` and 75.8 %
+        with ``(0.895,)``; windows larger than the training crop lose.
     route_mode : {'auto', 'translate', 'keep'}
     refine_mode : {'fixed', 'measured', 'none'}, optional
         Default: the model's own (``TrainConfig.refine``, what its validation
@@ -394,6 +421,9 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     view_list = first_views(views)
     if samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
+    scales = tuple(float(v) for v in scales)
+    if not scales or min(scales) <= 0:
+        raise ValueError(f"scales must be one or more positive shares of the training crop, got {scales}")
     problems = problems if problems is not None else Problems()
     out = Path(out)
     every = list_images(images)
@@ -414,14 +444,18 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, route
     t0 = time.perf_counter()
     bar = progress_bar(len(todo), "annotate", "img", enabled=progress)
     for start in range(0, len(todo), batch_size):
-        batch, imgs, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems, depth_dir)
+        batch, imgs, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems, depth_dir,
+                                                       scales)
         # The models share their inputs (load_models checks), so the first one's crops feed them all.
-        gens = [m.generate(nets, stochastic=samples > 1, seed=seed + k, view=v)
-                for m in models for k in range(samples) for v in view_list] if nets else []
-        for j, (f, img, crop) in enumerate(zip(batch, imgs, crops)):
-            labels = label_image(img, [g[j] for g in gens], model.style, crop, route_mode=route_mode,
-                                 refine_mode=refine_mode, median_h=cfg.median_h, median_w=cfg.median_w,
-                                 fallback=fallback, ranker=ranker)
+        gens = [(c, m.generate(n, stochastic=samples > 1, seed=seed + k, view=v))
+                for c, n in zip(crops, nets) for m in models for k in range(samples) for v in view_list] if batch else []
+        # The medians are in pixels of a training crop; the first scale's crop is the frame label_image takes.
+        to_first = cfg.crop_size / crops[0][0].size if batch else 1.0
+        for j, (f, img) in enumerate(zip(batch, imgs)):
+            labels = label_image(img, [g[j] for _, g in gens], model.style, [c[j] for c, _ in gens],
+                                 route_mode=route_mode, refine_mode=refine_mode,
+                                 median_h=cfg.median_h and cfg.median_h * to_first,
+                                 median_w=cfg.median_w and cfg.median_w * to_first, fallback=fallback, ranker=ranker)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, fields, replace
 
 from ...datasets.drawing import RectangleStyle
 
-__all__ = ["HEADS", "PAPER", "PAPER_SCALE", "RANKS", "RECIPE_FIELDS", "REFINES", "TrainConfig"]
+__all__ = ["HEADS", "PAPER", "PAPER_SCALE", "RANKS", "RECIPE_FIELDS", "REFINES", "SCALES", "TrainConfig"]
 
 HEADS = ("image", "layer", "region")
 #: How a label's plate size h and opening w are set (:func:`pix2grasp.annotator.routing.refine`).
@@ -41,6 +41,10 @@ RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "moment_weight", "best_o
 #: The paper's values of the recipe fields.
 PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "moment_weight": 0.0, "best_of": 0,
          "lambda_l1": 100.0, "refine": "fixed", "rank": "votes"}
+#: The crops inference runs the generator on, as shares of the training crop's side (``crop_size``). Training's
+#: jitter enlarges each crop by ``1 + jitter`` before cutting the network's window, so training shows objects as a
+#: crop of ``crop_size / (1 + jitter)`` (0.895 of it by default) would: these two crops bracket that scale.
+SCALES = (0.8, 1.0)
 #: The paper's scale: what ``--paper`` sets unless a flag says otherwise.
 PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1, "members": 1}
 

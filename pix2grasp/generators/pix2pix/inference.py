@@ -74,20 +74,25 @@ class Pix2PixModel:
         self.step = int(state["step"])
         self.ranker = GraspRanker.from_dict(state.get("ranker"))
 
-    def crop(self, image: np.ndarray) -> SquareCrop:
-        """The crop the model was trained with (``labels`` crops fall back to ``object``: no labels here)."""
-        policy = "object" if self.config.crop == "labels" else self.config.crop
-        return crop_for(image, policy, self.config.crop_size, self.config.size)
+    def crop(self, image: np.ndarray, scale: float = 1.0) -> SquareCrop:
+        """The crop the model was trained with (``labels`` crops fall back to ``object``: no labels here).
 
-    def prepare(self, image: np.ndarray, depth: np.ndarray | None = None):
+        ``scale`` sets the window's side as a share of the training crop's
+        (``crop_size``): below 1 the object fills more of the network's input.
+        """
+        policy = "object" if self.config.crop == "labels" else self.config.crop
+        return crop_for(image, policy, max(1, int(round(self.config.crop_size * scale))), self.config.size)
+
+    def prepare(self, image: np.ndarray, depth: np.ndarray | None = None, scale: float = 1.0):
         """Crop an image as in training: the crop, its RGB pixels, and the network input.
 
         The object-mask channel is computed on the whole image and then cropped, exactly as
         :func:`~.pairs.make_pairs` made it (a mask of the crop alone would take the object,
         which fills the middle of the crop, for the table). ``depth`` (H, W), metres, feeds
-        the depth channel of a model trained with one (None: a flat channel).
+        the depth channel of a model trained with one (None: a flat channel). ``scale``:
+        see :meth:`crop`.
         """
-        crop = self.crop(image)
+        crop = self.crop(image, scale)
         a = crop.apply(image)
         c = self.config
         mask = crop.apply(object_mask(image).astype(np.uint8) * 255) if c.mask_channel or c.prior_channel else None
@@ -95,18 +100,22 @@ class Pix2PixModel:
                            grasp_prior(mask) if c.prior_channel else None)
         return crop, a, net
 
-    def read_batch(self, files, problems: Problems, depth_dir=None):
+    def read_batch(self, files, problems: Problems, depth_dir=None, scales=(1.0,)):
         """Read and prepare images; unreadable files are reported and left out.
 
         A model with a depth channel reads each image's depth where
         :func:`~pix2grasp.datasets.depth.find_depth` finds it (in ``depth_dir`` first).
+        Each image is cropped once per scale (see :meth:`crop`).
 
         Returns
         -------
-        files, images, crops, inputs, net_inputs : lists of equal length
-            The readable files, their images, crops, cropped RGB inputs and network inputs.
+        files, images : lists of equal length
+            The readable files and their images.
+        crops, inputs, net_inputs : lists, one per scale, each of one item per readable file
+            The crops, the cropped RGB inputs and the network inputs.
         """
-        kept, images, crops, inputs, nets = [], [], [], [], []
+        kept, images = [], []
+        crops, inputs, nets = ([[] for _ in scales] for _ in range(3))
         for f in files:
             try:
                 img = read_rgb(f)
@@ -117,12 +126,13 @@ class Pix2PixModel:
             if self.config.depth_channel:
                 found = find_depth(f, depth_dir)
                 depth = read_depth(found) if found else None
-            c, a, net = self.prepare(img, depth)
             kept.append(f)
             images.append(img)
-            crops.append(c)
-            inputs.append(a)
-            nets.append(net)
+            for k, scale in enumerate(scales):
+                c, a, net = self.prepare(img, depth, scale)
+                crops[k].append(c)
+                inputs[k].append(a)
+                nets[k].append(net)
         return kept, images, crops, inputs, nets
 
     @torch.no_grad()
@@ -227,7 +237,7 @@ def generate_folder(checkpoint, images, out, *, batch_size: int = 8, device: str
     n_samples = samples if stochastic else 1
     bar = progress_bar(len(files), "generate", "img", enabled=progress)
     for start in range(0, len(files), batch_size):
-        batch, _, crops, inputs, nets = model.read_batch(files[start : start + batch_size], problems)
+        batch, _, (crops,), (inputs,), (nets,) = model.read_batch(files[start : start + batch_size], problems)
         outputs = [(k, v) for k in range(n_samples) for v in view_list]
         for n, (k, v) in enumerate(outputs):
             fakes = model.generate(nets, stochastic, seed + k, view=v) if nets else []
