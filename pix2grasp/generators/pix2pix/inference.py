@@ -74,30 +74,36 @@ class Pix2PixModel:
         self.step = int(state["step"])
         self.ranker = GraspRanker.from_dict(state.get("ranker"))
 
-    def crop(self, image: np.ndarray, scale: float = 1.0) -> SquareCrop:
+    def crop(self, image: np.ndarray, scale: float = 1.0, mask: np.ndarray | None = None) -> SquareCrop:
         """The crop the model was trained with (``labels`` crops fall back to ``object``: no labels here).
 
         ``scale`` sets the window's side as a share of the training crop's
         (``crop_size``): below 1 the object fills more of the network's input.
+        ``mask``: ``object_mask(image)`` when the caller has it already.
         """
         policy = "object" if self.config.crop == "labels" else self.config.crop
-        return crop_for(image, policy, max(1, int(round(self.config.crop_size * scale))), self.config.size)
+        return crop_for(image, policy, max(1, int(round(self.config.crop_size * scale))), self.config.size,
+                        mask=mask)
 
-    def prepare(self, image: np.ndarray, depth: np.ndarray | None = None, scale: float = 1.0):
+    def prepare(self, image: np.ndarray, depth: np.ndarray | None = None, scale: float = 1.0,
+                mask: np.ndarray | None = None):
         """Crop an image as in training: the crop, its RGB pixels, and the network input.
 
         The object-mask channel is computed on the whole image and then cropped, exactly as
         :func:`~.pairs.make_pairs` made it (a mask of the crop alone would take the object,
         which fills the middle of the crop, for the table). ``depth`` (H, W), metres, feeds
-        the depth channel of a model trained with one (None: a flat channel). ``scale``:
-        see :meth:`crop`.
+        the depth channel of a model trained with one (None: a flat channel). ``scale``
+        and ``mask``: see :meth:`crop`.
         """
-        crop = self.crop(image, scale)
-        a = crop.apply(image)
         c = self.config
-        mask = crop.apply(object_mask(image).astype(np.uint8) * 255) if c.mask_channel or c.prior_channel else None
-        net = stack_inputs(a, mask if c.mask_channel else None, depth_channel(depth, crop) if c.depth_channel else None,
-                           grasp_prior(mask) if c.prior_channel else None)
+        crop = self.crop(image, scale, mask)
+        a = crop.apply(image)
+        cropped = None
+        if c.mask_channel or c.prior_channel:
+            cropped = crop.apply((object_mask(image) if mask is None else mask).astype(np.uint8) * 255)
+        net = stack_inputs(a, cropped if c.mask_channel else None,
+                           depth_channel(depth, crop) if c.depth_channel else None,
+                           grasp_prior(cropped) if c.prior_channel else None)
         return crop, a, net
 
     def read_batch(self, files, problems: Problems, depth_dir=None, scales=(1.0,)):
@@ -105,7 +111,7 @@ class Pix2PixModel:
 
         A model with a depth channel reads each image's depth where
         :func:`~pix2grasp.datasets.depth.find_depth` finds it (in ``depth_dir`` first).
-        Each image is cropped once per scale (see :meth:`crop`).
+        Each image is cropped once per scale (see :meth:`crop`); its object mask is found once.
 
         Returns
         -------
@@ -128,8 +134,10 @@ class Pix2PixModel:
                 depth = read_depth(found) if found else None
             kept.append(f)
             images.append(img)
+            cfg = self.config
+            whole = object_mask(img) if cfg.crop != "center" or cfg.mask_channel or cfg.prior_channel else None
             for k, scale in enumerate(scales):
-                c, a, net = self.prepare(img, depth, scale)
+                c, a, net = self.prepare(img, depth, scale, whole)
                 crops[k].append(c)
                 inputs[k].append(a)
                 nets[k].append(net)

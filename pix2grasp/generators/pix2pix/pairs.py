@@ -46,7 +46,8 @@ __all__ = ["CROP_POLICIES", "PairData", "crop_for", "make_pairs", "nearest_to_ce
 CROP_POLICIES = ("object", "center", "labels")
 
 
-def crop_for(image: np.ndarray, policy: str, crop_size: int, out_size: int, rectangles=None) -> SquareCrop:
+def crop_for(image: np.ndarray, policy: str, crop_size: int, out_size: int, rectangles=None,
+             mask: np.ndarray | None = None) -> SquareCrop:
     """The square crop of one image under a policy.
 
     Parameters
@@ -59,6 +60,8 @@ def crop_for(image: np.ndarray, policy: str, crop_size: int, out_size: int, rect
         Side after resizing (the paper: 256).
     rectangles : ndarray, shape (N, 4, 2), optional
         Ground truth, for ``labels``.
+    mask : ndarray, shape (H, W), bool, optional
+        ``object_mask(image)`` when the caller has it already, for ``object``.
 
     Returns
     -------
@@ -68,7 +71,7 @@ def crop_for(image: np.ndarray, policy: str, crop_size: int, out_size: int, rect
     h, w = image.shape[:2]
     centre = (w / 2, h / 2)
     if policy == "object":
-        c = centroid(object_mask(image))
+        c = centroid(object_mask(image) if mask is None else mask)
         if np.isfinite(c).all():
             centre = tuple(c)
     elif policy == "labels":
@@ -189,9 +192,10 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
 def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_size: int, size: int,
                  style: RectangleStyle, targets: str) -> list[dict]:
     """The aligned A|B pairs and object masks of one image into ``out/part``; their manifest rows."""
-    box = crop_for(image, crop, crop_size, size, s.positives)
+    whole = object_mask(image)
+    box = crop_for(image, crop, crop_size, size, s.positives, mask=whole)
     a = box.apply(image)
-    mask = box.apply(object_mask(image).astype(np.uint8) * 255)
+    mask = box.apply(whole.astype(np.uint8) * 255)
     depth_file = find_depth(s.image_path, recorded=s.root / s.depth if s.depth else None)
     depth = depth_channel(read_depth(depth_file), box) if depth_file else None
     chosen = range(len(s.positives)) if targets == "all" else [nearest_to_centre(s.positives)]
