@@ -228,12 +228,20 @@ RECIPES = {
         pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=seed),
         annotate=dict(scales=(0.8, 1.0))) for seed, sets in ((0, ""), (3, " seeds 3-5"), (6, " seeds 6-8"),
                                                               (9, " seeds 9-11"))},
+    # Training crops enlarged by a further 1 + U(0, 0.25) (train --zoom 0.25): objects seen at 1.12 to 1.40 times
+    # the pair's scale, the range the two crops at inference show them at (1 and 1.25) and beyond.
+    **{f"region sizes-as-drawn 1000 steps no validation zoom 0.25 seed{k} scales 0.8,1": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000, seed=k, zoom=0.25),
+        annotate=dict(scales=(0.8, 1.0))) for k in range(12)},
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
     # Four stochastic generations (dropout on) per view vote with the eight views (annotate --samples 4).
     "region sizes-as-drawn samples4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(samples=4)),
 }
+#: Train options added after runs were cached, each at its value that trains as those runs did.
+_LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0}
+_NONE = object()
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps.
 BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1)
 
@@ -394,9 +402,9 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         raise ValueError(f"{name}: an ensemble (members) cannot also refit")
     runs, seconds, inits = [], 0.0, set()
     for k, cfg in enumerate(members):
-        # The whole config, defaults too: a run made under other defaults is not reused. Every object
-        # (member_objects 1) is how runs trained before the option existed, and keeps their digests.
-        config = {key: v for key, v in asdict(cfg).items() if not (key == "member_objects" and v == 1.0)}
+        # The whole config, defaults too: a run made under other defaults is not reused. An option added later, at
+        # the value that trains as runs did before it existed, is left out and keeps their digests.
+        config = {key: v for key, v in asdict(cfg).items() if _LATER_OPTIONS.get(key, _NONE) != v}
         trained_as = json.dumps([p, config, recipe.get("pretrain")], sort_keys=True)
         run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
         if "pretrain" in recipe:

@@ -48,18 +48,25 @@ def test_rectangles_move_with_the_view(k):
     assert np.degrees(angle_difference(e.params[2], expected)) < 3.0
 
 
-def test_training_turns_keep_image_mask_and_rectangles_together():
-    s = 64
+def _one_pair(s: int = 64, box=(10, 22, 36, 56), rectangle=(46.0, 16.0, 0.0, 8.0, 30.0)) -> PairData:
+    """One pair of side ``s``: a red object at rows, columns ``box``, one ``rectangle`` (x, y, theta, h, w) on it."""
+    y0, y1, x0, x1 = box
     data = PairData.__new__(PairData)
     data.size = s
     data.A = np.full((1, s, s, 3), 210, np.uint8)
-    data.A[0, 10:22, 36:56] = (160, 40, 40)  # the object, off centre so that every turn moves it
+    data.A[0, y0:y1, x0:x1] = (160, 40, 40)
     data.mask = np.zeros((1, s, s), np.uint8)
-    data.mask[0, 10:22, 36:56] = 255
+    data.mask[0, y0:y1, x0:x1] = 255
     data.depth = np.full((1, s, s), 128, np.uint8)
-    data.depth[0, 10:22, 36:56] = 200  # the object stands above the table
-    data.corners = params_to_corners(np.array([[46.0, 16.0, 0.0, 8.0, 30.0]]))
+    data.depth[0, y0:y1, x0:x1] = 200  # the object stands above the table
+    data.corners = params_to_corners(np.array([rectangle]))
     data.positives = [data.corners.copy()]
+    return data
+
+
+def test_training_turns_keep_image_mask_and_rectangles_together():
+    s = 64
+    data = _one_pair(s)  # the object off centre, so that every turn moves it
     turns = set()
     for seed in range(12):
         rng = np.random.default_rng(seed)
@@ -80,3 +87,20 @@ def test_training_turns_keep_image_mask_and_rectangles_together():
         assert drawn[ry, rx].mean() < 0.8  # a filled region, not the outline
         turns.add((round(ox.mean()), round(oy.mean())))
     assert len(turns) >= 4  # several distinct views were drawn
+
+
+def test_zoom_enlarges_object_and_rectangle_by_one_drawn_factor():
+    # A small object in the middle: enlarged 1.65 times and shifted anywhere, it stays inside the crop.
+    data = _one_pair(128, box=(58, 70, 54, 74), rectangle=(64.0, 64.0, 0.0, 8.0, 24.0))
+    index = np.zeros(64, int)
+    kw = dict(style=RectangleStyle(), jitter=0.1, flip=False, mask_channel=True, regions=True)
+    plain = data.batch(index, np.random.default_rng(3), **kw)
+    assert np.array_equal(plain["a"], data.batch(index, np.random.default_rng(3), zoom=0.0, **kw)["a"])  # no draw
+    zoomed = data.batch(index, np.random.default_rng(3), zoom=0.5, **kw)
+    width = lambda a: (a[..., 3] > 127).any(axis=1).sum(axis=-1)  # the object's width in each sample, px
+    assert np.all(np.abs(width(plain["a"]) / 20.0 - 1.1) <= 0.05)  # the jitter's enlargement alone
+    factor = width(zoomed["a"]) / 20.0
+    assert factor.min() >= 1.1 - 0.05 and factor.max() <= 1.1 * 1.5 + 0.05  # the jitter times 1 + U(0, 0.5)
+    assert factor.max() - factor.min() > 0.3  # a draw per sample, not one per batch
+    opening = zoomed["regions"][:, 0, ..., 0].any(axis=1).sum(axis=-1)  # the rectangle's extent along x, px
+    assert np.abs(opening - 24 * factor).max() <= 3  # moved with the object, by the same factor (edges +-1 px)

@@ -96,6 +96,8 @@ class TrainConfig:
     best_of: int = _opt(6, "L1 against the nearest of up to K positives of the image (0: the pair's own only).")
     label_smoothing: float = _opt(0.0, "Real label for D is 1 - this.")
     jitter: float = _opt(30 / 256, "Random shift of the crop, as a share of its side.")
+    zoom: float = _opt(0.0, "Random enlargement of each training crop on top of the jitter's, up to this share "
+                            "(uniform), so objects are seen at a range of sizes. 0: off.")
     flip: bool = _opt(True, "Random horizontal flips.")
     rotate: bool = _opt(False, "Random quarter turns on top of the flip (all eight views of the crop in training).")
     val_views: int = _opt(8, "Views of each validation crop that vote, as annotate --views (1-8).")

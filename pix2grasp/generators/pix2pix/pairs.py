@@ -321,8 +321,12 @@ class PairData:
 
     def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
               mask_channel: bool, alternatives: int = 0, rotate: bool = False, regions: bool = False,
-              depth_channel: bool = False, prior_channel: bool = False) -> dict:
+              depth_channel: bool = False, prior_channel: bool = False, zoom: float = 0.0) -> dict:
         """Augmented pixels: jitter-crop, flip (and turn) A and the rectangles, then draw the targets.
+
+        Each pair is enlarged by ``1 + jitter`` (times a further ``1 + U(0, zoom)``
+        with ``zoom`` > 0, a draw of its own) and cut back to its side at a random
+        offset, so objects are shown larger than in the pair by that factor.
 
         Returns
         -------
@@ -337,9 +341,11 @@ class PairData:
         """
         s = self.size
         k = max(alternatives, 1)
-        load = int(round(s * (1 + jitter)))
+        # No draw without zoom: runs trained before the option keep their augmentation exactly.
+        loads = np.round(s * (1 + jitter) * (1 + (rng.uniform(0.0, zoom, len(index)) if zoom else 0.0)))
+        loads = np.broadcast_to(loads, (len(index),)).astype(int).tolist()
         out = {"a": [], "targets": [], "regions": []}
-        for i in index:
+        for i, load in zip(index, loads):
             a, m, d = self.A[i], self.mask[i], self.depth[i]
             # The pair's rectangle first, then the alternatives: one stack, moved together.
             rects = np.concatenate([self.corners[i : i + 1], self.positives[i][:alternatives]])

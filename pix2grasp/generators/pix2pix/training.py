@@ -577,7 +577,7 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
         index = rng.integers(0, len(data), cfg.batch_size)
         batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of, cfg.rotate,
                            regions=cfg.head == "region", depth_channel=cfg.depth_channel,
-                           prior_channel=cfg.prior_channel)
+                           prior_channel=cfg.prior_channel, zoom=cfg.zoom)
         losses = _train_step(models, batch, cfg, dev, style)
         step += 1
         bar.set_postfix(d=losses["loss_d"], g=losses["loss_g_gan"], l1=losses["loss_l1"])
