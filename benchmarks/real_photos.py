@@ -228,6 +228,15 @@ RECIPES = {
         pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=seed),
         annotate=dict(scales=(0.8, 1.0))) for seed, sets in ((0, ""), (3, " seeds 3-5"), (6, " seeds 6-8"),
                                                               (9, " seeds 9-11"))},
+    # The votes beside the ranker (annotate --support-weight 1, its default since 2026-12-17): the same runs as the
+    # rows they name, annotated again.
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000, seed=k),
+        annotate=dict(scales=(0.8, 1.0), support_weight=1.0)) for k in range(12)},
+    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1": dict(
+        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=seed),
+        annotate=dict(scales=(0.8, 1.0), support_weight=1.0)) for seed, sets in ((0, ""), (3, " seeds 3-5"),
+                                                                                 (6, " seeds 6-8"), (9, " seeds 9-11"))},
     # Training crops enlarged by a further 1 + U(0, 0.25) (train --zoom 0.25): objects seen at 1.12 to 1.40 times
     # the pair's scale, the range the two crops at inference show them at (1 and 1.25) and beyond.
     **{f"region sizes-as-drawn 1000 steps no validation zoom 0.25 seed{k} scales 0.8,1": dict(
@@ -432,9 +441,9 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         seconds += _train_seconds(refit)
     row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": " ".join(map(str, runs)),
            "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"])}
-    # One crop of the training side unless a recipe names its scales: every row measured before annotate's
-    # default became two crops (2026-12-17) was scored so.
-    options = {"scales": (1.0,), **recipe.get("annotate", {})}
+    # One crop of the training side and the ranker alone unless a recipe names them: every row measured before
+    # annotate's defaults became two crops and the votes beside the ranker (2026-12-17) was scored so.
+    options = {"scales": (1.0,), "support_weight": 0.0, **recipe.get("annotate", {})}
     # The baseline's rectangle ranked among the generated ones needs the run's ranker.
     ranked = best.get("ranker") is not None and TrainConfig.from_dict(best["config"]).rank == "learned"
     # Pix2Pix's labels alone (fallback None) unless a tag says otherwise.

@@ -11,6 +11,7 @@ import sys
 import click
 
 from .datasets.problems import InputError, Problems
+from .datasets.ranking import SUPPORT_WEIGHT
 from .generators.pix2pix.config import HEADS, PAPER, PAPER_SCALE, RANKS, RECIPE_FIELDS, REFINES, SCALES, TrainConfig
 
 
@@ -415,6 +416,9 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--rank", type=click.Choice(RANKS), default=None,
               help="'learned': each image's labels ordered by the ranker the model was trained with (the likeliest "
                    "right first); 'votes': the best-supported first. Default: the model's own (train --rank).")
+@click.option("--support-weight", default=SUPPORT_WEIGHT, show_default=True, type=click.FloatRange(0.0, None),
+              help="With --rank learned, how much a label's votes count beside the ranker: its log-odds plus this "
+                   "times the log of the votes (0: the ranker alone).")
 @click.option("--fallback", type=click.Choice(["auto", "none", "geometric", "ranked"]), default="auto",
               show_default=True,
               help="'geometric': an image with no usable generated rectangle gets the geometric baseline (centroid, "
@@ -428,8 +432,8 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--depth", "depth_dir", type=click.Path(), default=None,
               help="Folder of depth images, for images without depth beside them.")
 @_library_call
-def annotate(images, out, checkpoint, samples, views, scales, route_mode, refine_mode, rank, fallback, overlays, shard,
-             device, batch_size, depth_dir, problems):
+def annotate(images, out, checkpoint, samples, views, scales, route_mode, refine_mode, rank, support_weight, fallback,
+             overlays, shard, device, batch_size, depth_dir, problems):
     """Label every image of IMAGES into OUT, with the bundled model or trained --checkpoint(s).
 
     OUT is a complete Cornell tree (images linked, cpos/cneg, d.tiff depth) with
@@ -439,7 +443,8 @@ def annotate(images, out, checkpoint, samples, views, scales, route_mode, refine
 
     s = annotate_(list(checkpoint), images, out, samples=samples, views=views, scales=_floats(scales, "--scales"),
                   route_mode=route_mode,
-                  refine_mode=refine_mode, rank=rank, overlays=overlays, shard=_shard(shard),
+                  refine_mode=refine_mode, rank=rank, support_weight=support_weight, overlays=overlays,
+                  shard=_shard(shard),
                   fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
                   depth_dir=depth_dir, problems=problems)
     click.echo(f"{s['images']} images: {s['labelled']} labelled, {s['rejected']} without a label; "

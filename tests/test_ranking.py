@@ -6,7 +6,7 @@ from pix2grasp.annotator.annotate import label_image
 from pix2grasp.datasets.crop import SquareCrop
 from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
 from pix2grasp.datasets.geometry import angle_difference, params_to_corners
-from pix2grasp.datasets.ranking import FEATURES, GraspRanker, fit_ranker, rectangle_features
+from pix2grasp.datasets.ranking import FEATURES, GraspRanker, fit_ranker, rank_order, rectangle_features
 
 
 def _bar(length, width, angle, centre=(80, 60), size=(120, 160)):
@@ -73,6 +73,24 @@ def test_label_image_puts_the_rankers_choice_before_the_votes(ranker):
     assert [x.support for x in ranked] == [1, 3] and ranked[0].rank_score > ranked[1].rank_score
     one = label_image(img, drawn, style, crop, refine_mode="none", ranker=ranker, max_labels=1)
     assert one[0].support == 1  # the ranker looks past max_labels: its pool is the best-supported few
+    odds = [x.rank_score / (1 - x.rank_score) for x in ranked]
+    w = 1.5 * np.log(odds[0] / odds[1]) / np.log(3)  # votes weighed enough to outweigh the ranker's preference
+    heavy = [x for x in label_image(img, drawn, style, crop, refine_mode="none", ranker=ranker, support_weight=w)
+             if x.ok]
+    assert [x.support for x in heavy] == [3, 1]
+
+
+def test_rank_order_weighs_votes_beside_the_ranker_and_places_the_baseline_by_the_ranker_alone():
+    chance, support = np.array([0.6, 0.9, 0.8, np.nan]), np.array([30, 1, 5, 40])
+    generated = np.ones(4, bool)
+    assert rank_order(chance, support, generated, support_weight=0).tolist() == [1, 2, 0, 3]  # the ranker; NaN last
+    # Odds times votes: 1.5 x 30 = 45, 9 x 1 = 9, 4 x 5 = 20.
+    assert rank_order(chance, support, generated, support_weight=1).tolist() == [0, 2, 1, 3]
+    # A baseline (no votes) goes before the first label it is rated likelier right than, whatever the votes.
+    with_base = rank_order(np.r_[chance, 0.7], np.r_[support, 0], np.r_[generated, False], support_weight=1)
+    assert with_base.tolist() == [4, 0, 2, 1, 3]
+    assert rank_order(np.r_[chance, 0.6], np.r_[support, 0], np.r_[generated, False]).tolist()[:2] == [0, 2]  # tie
+    assert rank_order([np.nan], [0], [False]).tolist() == [0]
 
 
 def test_the_baseline_ranked_in_comes_first_only_where_the_ranker_prefers_it(ranker):

@@ -9,8 +9,8 @@ translation of regular objects to the centroid, and refinement of h and w.
 Candidates from all outputs are clustered by position and angle and ranked
 by how many agree, so one image can carry several labels, as Cornell's do;
 a model trained with ``rank='learned'`` then orders the :data:`RANK_POOL`
-best-supported ones by its ranker (:mod:`pix2grasp.datasets.ranking`), the
-likeliest right first.
+best-supported ones by its ranker and their votes together
+(:func:`pix2grasp.datasets.ranking.rank_order`), the likeliest right first.
 Voting over the eight views is the default: it is what lifts the generator
 above the geometric baseline (see ``benchmarks/ablate_pix2pix.py``). The two
 crop sizes bracket the scale training shows objects at: its jitter enlarges
@@ -23,7 +23,7 @@ with its status. With
 geometric baseline instead (``source = geometric``); with ``fallback='ranked'``
 (``annotate``'s default for a model with a ranker) the baseline's rectangle
 also joins the ranker's pool and comes first where the ranker rates it above
-every Pix2Pix label.
+the first Pix2Pix label.
 
 Outputs: ``OUT`` is a complete Cornell tree of the labelled images (see
 :mod:`pix2grasp.datasets.trees`: ``01/pcd0100r.png`` linked to the input,
@@ -53,7 +53,7 @@ from ..datasets.geometry import H, THETA, W, X, Y, angle_difference, corners_to_
 from ..datasets.images import read_rgb, write_rgb
 from ..datasets.objects import geometric_grasp, object_mask, object_shape
 from ..datasets.problems import InputError, Problems
-from ..datasets.ranking import GraspRanker
+from ..datasets.ranking import SUPPORT_WEIGHT, GraspRanker, rank_order
 from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_shard, write_table
 from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entry
 from ..generators.pix2pix.config import SCALES
@@ -249,7 +249,7 @@ class Label:
 
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
                 median_w=None, fallback=None, max_labels=5, mask=None, filled=True,
-                ranker: GraspRanker | None = None) -> list[Label]:
+                ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -270,7 +270,8 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         ``geometric``: an image without a Pix2Pix label gets the geometric
         baseline's (``source = geometric``). ``ranked`` (needs ``ranker``):
         the baseline's rectangle also competes with the Pix2Pix labels for
-        the ranker's order, and comes first where it is rated likelier right.
+        the ranker's order, and comes first where it is rated likelier right
+        than the first Pix2Pix label.
     max_labels : int
     mask : ndarray, shape (H, W), bool, optional
         The object mask of ``image`` when it is known (validation crops carry
@@ -279,7 +280,9 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         Read a mark with no readable outline as a filled patch (see ``extract_pose``).
     ranker : GraspRanker, optional
         Order the :data:`RANK_POOL` best-supported labels by its probability
-        (ties keep the votes' order); without one, by support alone.
+        and their votes (:func:`~pix2grasp.datasets.ranking.rank_order`); without one, by support alone.
+    support_weight : float
+        How much the votes count beside the ranker (:func:`~pix2grasp.datasets.ranking.rank_order`).
 
     Returns
     -------
@@ -338,14 +341,15 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
             chance = float(ranker.score(p[None], obj, shape)[0]) if fallback == "ranked" else np.nan
             labels.append(Label(p, "ok", 0.0, "geometric", "translate", "fallback", 0, p, chance))
     if ranker is not None:
-        # Stable: a tie keeps the votes' order, and the baseline, appended last, loses it.
-        order = np.argsort(-np.nan_to_num([lab.rank_score for lab in labels], nan=-1.0), kind="stable")
+        order = rank_order([lab.rank_score for lab in labels], [lab.support for lab in labels],
+                           [lab.source == "pix2pix" for lab in labels], support_weight)
         labels = [labels[i] for i in order[:max_labels]]
     return labels + rejected
 
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
-             refine_mode: str | None = None, rank: str | None = None, overlays: bool = False,
+             refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
+             overlays: bool = False,
              shard: tuple[int, int] = (0, 1), fallback: str | None = "auto", device: str = "auto",
              batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
              progress: bool = True) -> dict:
@@ -392,6 +396,10 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     shard : (i, n)
         Take images ``i, i + n, i + 2n, ...`` (for n machines); shard ``i``
         writes ``OUT/annotations/part-<i>-of-<n>.parquet``.
+    support_weight : float
+        With the ranker, each label's votes count as ``support_weight`` times
+        their log beside the ranker's log-odds
+        (:func:`~pix2grasp.datasets.ranking.rank_order`; 0: the ranker alone).
     fallback : {'auto', None, 'geometric', 'ranked'}
         See :func:`label_image`; ``ranked`` needs the model's ranker. ``auto``
         (the default): ``ranked`` where the labels are ordered by the model's
@@ -455,7 +463,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
             labels = label_image(img, [g[j] for _, g in gens], model.style, [c[j] for c, _ in gens],
                                  route_mode=route_mode, refine_mode=refine_mode,
                                  median_h=cfg.median_h and cfg.median_h * to_first,
-                                 median_w=cfg.median_w and cfg.median_w * to_first, fallback=fallback, ranker=ranker)
+                                 median_w=cfg.median_w and cfg.median_w * to_first, fallback=fallback, ranker=ranker,
+                                 support_weight=support_weight)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()

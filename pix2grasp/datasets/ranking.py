@@ -19,6 +19,10 @@ random on the object, each labelled right or wrong by the rectangle metric
 against the image's positives. No pixel colour enters, so it carries from
 one camera to another as far as the masks do. Fitting takes a second for
 sixty images; the model is a few dozen numbers, stored in the checkpoint.
+
+The ranker knows the mask, the votes know the generator: :func:`rank_order`
+orders an image's labels by both, the ranker's odds times the votes by
+default (:data:`SUPPORT_WEIGHT`).
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ from .geometry import H, THETA, W, X, Y, angle_difference, corners_to_params, pa
 from .metric import match_rectangles
 from .objects import object_shape
 
-__all__ = ["GraspRanker", "rectangle_features", "sample_candidates", "fit_ranker", "FEATURES"]
+__all__ = ["GraspRanker", "rectangle_features", "sample_candidates", "fit_ranker", "rank_order", "FEATURES",
+           "SUPPORT_WEIGHT"]
 
 #: Names of the columns of :func:`rectangle_features`.
 FEATURES = (
@@ -39,6 +44,9 @@ FEATURES = (
     "occupancy_spread", "centre_distance", "centre_distance_sq", "elongated_alignment", "alignment",
     "elongation", "solidity", "opening_over_minor", "log_opening_over_plate",
 )
+#: Weight of the log of a label's votes beside the ranker's log-odds (:func:`rank_order`). 1: the ranker's odds
+#: times the votes, two pieces of evidence taken as independent; 0: the ranker alone.
+SUPPORT_WEIGHT = 1.0
 _ALONG = np.linspace(-0.7, 0.7, 11)  # fractions of the opening: the jaws are at +-0.5
 _ACROSS = np.linspace(-0.5, 0.5, 5)  # fractions of the plate size
 
@@ -235,3 +243,55 @@ def fit_ranker(masks, positives, *, samples: int = 300, l2: float = 1e-3, seed: 
         if np.abs(step).max() < 1e-8:
             break
     return GraspRanker(tuple(mean.tolist()), tuple(scale.tolist()), tuple(w[:-1].tolist()), float(w[-1]), images)
+
+
+def rank_order(chance, support, generated, support_weight: float = SUPPORT_WEIGHT) -> np.ndarray:
+    """The order of an image's labels by the ranker, with the votes as a second piece of evidence.
+
+    Parameters
+    ----------
+    chance : array_like, shape (N,), float
+        The ranker's probability that each label is right; NaN where it has none
+        (no object mask): such labels go last.
+    support : array_like, shape (N,), int
+        How many generated candidates agreed on each label.
+    generated : array_like, shape (N,), bool
+        True for Pix2Pix's labels, False for the baseline's (which has no votes).
+    support_weight : float
+        Pix2Pix's labels are ordered by ``logit(chance) + support_weight *
+        log(support)``: 1 multiplies the ranker's odds by the votes, 0 is the
+        ranker alone. A baseline label goes before the first Pix2Pix label it
+        is rated likelier right than (ties: after), by ``chance`` alone.
+
+    Returns
+    -------
+    order : ndarray, shape (N,), int
+        Indices, the likeliest right first; equal keys keep their given order.
+
+    References
+    ----------
+    Not in the paper (it takes the best-supported rectangle). On the real-photo
+    benchmark (``benchmarks/real_photos.py``, Pix2Pix alone, two crops) weight 1
+    against 0: one generator over twelve seeds 78.4 % against 77.7 %, three
+    members over four seed sets 81.3 % against 79.5 %.
+
+    Examples
+    --------
+    >>> rank_order([0.9, 0.8, 0.75], [1, 12, 0], [True, True, False]).tolist()  # odds 9 x 1 < 4 x 12
+    [1, 0, 2]
+    >>> rank_order([0.9, 0.8, 0.75], [1, 12, 0], [True, True, False], support_weight=0).tolist()
+    [0, 1, 2]
+    >>> rank_order([0.9, 0.8, 0.85], [1, 12, 0], [True, True, False]).tolist()  # the baseline beats 0.8
+    [2, 1, 0]
+    """
+    chance = np.asarray(chance, dtype=np.float64)
+    generated = np.asarray(generated, dtype=bool)
+    p = np.clip(np.nan_to_num(chance, nan=0.5), 1e-12, 1 - 1e-12)
+    key = np.log(p) - np.log1p(-p) + support_weight * np.log(np.maximum(np.asarray(support, dtype=np.float64), 1))
+    key[np.isnan(chance)] = -np.inf
+    order = [int(i) for i in np.flatnonzero(generated)[np.argsort(-key[generated], kind="stable")]]
+    rated = np.nan_to_num(chance, nan=-1.0)
+    for b in np.flatnonzero(~generated):  # each baseline label before the first it beats
+        at = next((k for k, i in enumerate(order) if generated[i] and rated[b] > rated[i]), len(order))
+        order.insert(at, int(b))
+    return np.array(order, dtype=int)
