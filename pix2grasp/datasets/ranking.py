@@ -271,9 +271,10 @@ def rank_order(chance, support, generated, support_weight: float = SUPPORT_WEIGH
     References
     ----------
     Not in the paper (it takes the best-supported rectangle). On the real-photo
-    benchmark (``benchmarks/real_photos.py``, Pix2Pix alone, two crops) weight 1
-    against 0: one generator over twelve seeds 78.4 % against 77.7 %, three
-    members over four seed sets 81.3 % against 79.5 %.
+    benchmark (``benchmarks/real_photos.py``, Pix2Pix alone, two crops, final
+    weights) weight 1 against 0: one generator over twelve seeds 78.4 % against
+    77.7 %, three members over four seed sets 81.3 % against 79.5 %; level on
+    the mean over earlier checkpoints, whose votes say less.
 
     Examples
     --------
