@@ -72,6 +72,18 @@ OBJECTS = HERE / "cornell_objects.csv"
 _PAIRS = dict(crop_size=200, size=128)
 _MEDIANS = dict(head="region", refine="fixed")
 _PRETRAIN = dict(scenes=400, steps=1500)
+#: The README recipe's four seed sets: each one's first seed, and what its rows' names add.
+_SEED_SETS = ((0, ""), (3, " seeds 3-5"), (6, " seeds 6-8"), (9, " seeds 9-11"))
+
+
+def _no_validation(seed: int, members: int = 1, annotate: dict | None = None, **train) -> dict:
+    """``members`` runs of 1,000 steps from ``seed`` on pairs without a validation split; ``annotate``'s options."""
+    recipe = dict(pairs={**_PAIRS, "val_fraction": 0.0},
+                  train=dict(head="region", steps=1000, seed=seed, **({"members": members} if members > 1 else {}),
+                             **train))
+    return {**recipe, "annotate": annotate} if annotate else recipe
+
+
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
     "region": dict(pairs=_PAIRS, train=_MEDIANS),
@@ -198,8 +210,7 @@ RECIPES = {
         train=dict(head="region", members=3, steps=1000, seed=3)),
     # One generator, as the bundled model is (it stays under 10 MB): the no-validation rows' members one at a time
     # (the same runs), and the bundled model's photo-look pre-training under the same fine-tuning.
-    **{f"region sizes-as-drawn 1000 steps no validation seed{k}": dict(
-        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000, seed=k)) for k in range(12)},
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k}": _no_validation(k) for k in range(12)},
     "region photo-pretrained sizes-as-drawn 1000 steps no validation": dict(
         pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000),
         pretrain={**_PRETRAIN, "look": "photo"}),
@@ -221,27 +232,20 @@ RECIPES = {
     # Crops of 0.8 and 1 times the training side voting together (annotate --scales 0.8,1, its default since
     # 2026-12-17): training's jitter shows objects at 1 / 1.12 of the crop's scale, which a crop of the training side
     # alone never does. The same runs as the rows they name, annotated again.
-    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1": dict(
-        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000, seed=k),
-        annotate=dict(scales=(0.8, 1.0))) for k in range(12)},
-    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1": dict(
-        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=seed),
-        annotate=dict(scales=(0.8, 1.0))) for seed, sets in ((0, ""), (3, " seeds 3-5"), (6, " seeds 6-8"),
-                                                              (9, " seeds 9-11"))},
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1": _no_validation(
+        k, annotate=dict(scales=(0.8, 1.0))) for k in range(12)},
+    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1": _no_validation(
+        seed, members=3, annotate=dict(scales=(0.8, 1.0))) for seed, sets in _SEED_SETS},
     # The votes beside the ranker (annotate --support-weight 1, its default since 2026-12-17): the same runs as the
     # rows they name, annotated again.
-    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1": dict(
-        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000, seed=k),
-        annotate=dict(scales=(0.8, 1.0), support_weight=1.0)) for k in range(12)},
-    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1": dict(
-        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", members=3, steps=1000, seed=seed),
-        annotate=dict(scales=(0.8, 1.0), support_weight=1.0)) for seed, sets in ((0, ""), (3, " seeds 3-5"),
-                                                                                 (6, " seeds 6-8"), (9, " seeds 9-11"))},
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1": _no_validation(
+        k, annotate=dict(scales=(0.8, 1.0), support_weight=1.0)) for k in range(12)},
+    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1": _no_validation(
+        seed, members=3, annotate=dict(scales=(0.8, 1.0), support_weight=1.0)) for seed, sets in _SEED_SETS},
     # Training crops enlarged by a further 1 + U(0, 0.25) (train --zoom 0.25): objects seen at 1.12 to 1.40 times
     # the pair's scale, the range the two crops at inference show them at (1 and 1.25) and beyond.
-    **{f"region sizes-as-drawn 1000 steps no validation zoom 0.25 seed{k} scales 0.8,1": dict(
-        pairs={**_PAIRS, "val_fraction": 0.0}, train=dict(head="region", steps=1000, seed=k, zoom=0.25),
-        annotate=dict(scales=(0.8, 1.0))) for k in range(12)},
+    **{f"region sizes-as-drawn 1000 steps no validation zoom 0.25 seed{k} scales 0.8,1": _no_validation(
+        k, zoom=0.25, annotate=dict(scales=(0.8, 1.0))) for k in range(12)},
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
@@ -250,7 +254,6 @@ RECIPES = {
 }
 #: Train options added after runs were cached, each at its value that trains as those runs did.
 _LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0}
-_NONE = object()
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps.
 BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1)
 
@@ -413,7 +416,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     for k, cfg in enumerate(members):
         # The whole config, defaults too: a run made under other defaults is not reused. An option added later, at
         # the value that trains as runs did before it existed, is left out and keeps their digests.
-        config = {key: v for key, v in asdict(cfg).items() if _LATER_OPTIONS.get(key, _NONE) != v}
+        config = {key: v for key, v in asdict(cfg).items() if key not in _LATER_OPTIONS or _LATER_OPTIONS[key] != v}
         trained_as = json.dumps([p, config, recipe.get("pretrain")], sort_keys=True)
         run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
         if "pretrain" in recipe:

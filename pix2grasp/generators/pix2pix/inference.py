@@ -122,6 +122,7 @@ class Pix2PixModel:
         """
         kept, images = [], []
         crops, inputs, nets = ([[] for _ in scales] for _ in range(3))
+        cfg = self.config
         for f in files:
             try:
                 img = read_rgb(f)
@@ -129,12 +130,11 @@ class Pix2PixModel:
                 problems.add_error(err, kind="unreadable images")
                 continue
             depth = None
-            if self.config.depth_channel:
+            if cfg.depth_channel:
                 found = find_depth(f, depth_dir)
                 depth = read_depth(found) if found else None
             kept.append(f)
             images.append(img)
-            cfg = self.config
             whole = object_mask(img) if cfg.crop != "center" or cfg.mask_channel or cfg.prior_channel else None
             for k, scale in enumerate(scales):
                 c, a, net = self.prepare(img, depth, scale, whole)

@@ -342,8 +342,8 @@ class PairData:
         s = self.size
         k = max(alternatives, 1)
         # No draw without zoom: runs trained before the option keep their augmentation exactly.
-        loads = np.round(s * (1 + jitter) * (1 + (rng.uniform(0.0, zoom, len(index)) if zoom else 0.0)))
-        loads = np.broadcast_to(loads, (len(index),)).astype(int).tolist()
+        extra = rng.uniform(0.0, zoom, len(index)) if zoom else np.zeros(len(index))
+        loads = np.round(s * (1 + jitter) * (1 + extra)).astype(int).tolist()
         out = {"a": [], "targets": [], "regions": []}
         for i, load in zip(index, loads):
             a, m, d = self.A[i], self.mask[i], self.depth[i]
