@@ -242,6 +242,13 @@ RECIPES = {
         k, annotate=dict(scales=(0.8, 1.0), support_weight=1.0)) for k in range(12)},
     **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1": _no_validation(
         seed, members=3, annotate=dict(scales=(0.8, 1.0), support_weight=1.0)) for seed, sets in _SEED_SETS},
+    # Regular objects wider than the widest training openings keep the generator's position (annotate
+    # --span-limit, its default since 2026-12-18): the same runs as the rows they name, annotated again.
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit": _no_validation(
+        k, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True)) for k in range(12)},
+    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit":
+       _no_validation(seed, members=3, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True))
+       for seed, sets in _SEED_SETS},
     # Training crops enlarged by a further 1 + U(0, 0.25) (train --zoom 0.25): objects seen at 1.12 to 1.40 times
     # the pair's scale, the range the two crops at inference show them at (1 and 1.25) and beyond.
     **{f"region sizes-as-drawn 1000 steps no validation zoom 0.25 seed{k} scales 0.8,1": _no_validation(
@@ -253,7 +260,7 @@ RECIPES = {
     "region sizes-as-drawn samples4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(samples=4)),
 }
 #: Train options added after runs were cached, each at its value that trains as those runs did.
-_LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0}
+_LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0}
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps.
 BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1)
 
@@ -444,9 +451,10 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         seconds += _train_seconds(refit)
     row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": " ".join(map(str, runs)),
            "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"])}
-    # One crop of the training side and the ranker alone unless a recipe names them: every row measured before
-    # annotate's defaults became two crops and the votes beside the ranker (2026-12-17) was scored so.
-    options = {"scales": (1.0,), "support_weight": 0.0, **recipe.get("annotate", {})}
+    # One crop of the training side, the ranker alone and no span limit unless a recipe names them: every row
+    # measured before annotate's defaults became two crops, the votes beside the ranker (2026-12-17) and the span
+    # limit (2026-12-18) was scored so.
+    options = {"scales": (1.0,), "support_weight": 0.0, "span_limit": False, **recipe.get("annotate", {})}
     # The baseline's rectangle ranked among the generated ones needs the run's ranker.
     ranked = best.get("ranker") is not None and TrainConfig.from_dict(best["config"]).rank == "learned"
     # Pix2Pix's labels alone (fallback None) unless a tag says otherwise.

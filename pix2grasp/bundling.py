@@ -6,7 +6,9 @@ folder without a validation split: every image is learned from, and the final
 weights are exported in fp16 with their provenance
 (:func:`~pix2grasp.generators.pix2pix.bundle.export_generator`). Like every
 model of ``train``'s defaults it labels with the sizes it draws
-(``refine='none'``). Only the weights go into the package, never the images.
+(``refine='none'``), and it carries no span limit (``opening_p95`` 0: every
+regular object moves to its centroid; see ``make_bundled_model``). Only the
+weights go into the package, never the images.
 
 ``pretrain_steps > 0`` first pre-trains the generator on synthetic scenes seen
 by the ``cornell`` camera with the ``photo`` look of real Cornell frames, then
@@ -90,7 +92,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     runs.append(work / "real")
     echo(f"trained on {real}: {time.perf_counter() - t0:.0f} s")
     recipe_fields = {k: v for k, v in asdict(tuned).items()
-                     if k not in ("style", "median_h", "median_w", "init", "size", "crop", "crop_size")}
+                     if k not in ("style", "median_h", "median_w", "opening_p95", "init", "size", "crop", "crop_size")}
     steps = f"{r['steps']} steps, final weights"
     provenance = {
         "data": data,
@@ -101,7 +103,11 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
         "train_seconds": round(sum(float(load_checkpoint(run / "latest.pt")["metrics"].get("seconds", 0))
                                    for run in runs)),
     }
-    return export_generator(work / "real" / "latest.pt", out, provenance=provenance)
+    # No span limit (annotate --span-limit): on synthetic scenes, whose grasps open wider than the real labels
+    # (median 94 px against 37), the real labels' widest openings cost Pix2Pix alone 12 points (70.0 -> 58.3 %),
+    # and on the real-photo benchmark this recipe's seed 0 gains nothing from it (46 of 60 images right either
+    # way; measured on 2026-12-18).
+    return export_generator(work / "real" / "latest.pt", out, provenance=provenance, config={"opening_p95": 0.0})
 
 
 def main(argv=None) -> None:

@@ -337,7 +337,9 @@ def info(checkpoint, as_json):
                    f"best-of {c.best_of}, L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, patch {c.patch}, "
                    f"refine {c.refine}, rank {c.rank}, ema {c.ema}, seed {c.seed}")
         click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
-                   f"w {c.median_w:.1f} px" + (f"; started from {c.init}" if c.init else "")
+                   f"w {c.median_w:.1f} px; " + (f"widest openings {c.opening_p95:.1f} px (the span limit)"
+                                                   if c.opening_p95 else "no span limit")
+                   + (f"; started from {c.init}" if c.init else "")
                    + (f"; learned from a draw of {c.member_objects:.0%} of the training objects (seed {c.seed})"
                       if c.member_objects < 1 else ""))
         m = s["metrics"]
@@ -407,8 +409,11 @@ def extract(generated, out, inputs, thickness, filled, problems):
               help="Crop sides the generator runs on, as shares of the training crop's, comma-separated; all "
                    "outputs vote ('1': the training crop alone).")
 @click.option("--route", "route_mode", type=click.Choice(["auto", "translate", "keep"]), default="auto",
-              show_default=True, help="'auto': move the label to the centroid of regular, solid objects (the paper's "
-                                      "translation module); 'translate': always; 'keep': never.")
+              show_default=True, help="'auto': move the label to the centroid of regular, solid objects that the "
+                                      "jaws span (the paper's translation module); 'translate': always; 'keep': never.")
+@click.option("--span-limit/--no-span-limit", default=True, show_default=True,
+              help="With --route auto, an object wider than the model's widest training openings (95th percentile) "
+                   "keeps the generator's position: the jaws could not close across it at its centroid.")
 @click.option("--refine", "refine_mode", type=click.Choice(REFINES), default=None,
               help="'fixed': plate size and opening from the training medians; 'measured': opening from the object "
                    "mask across the grasp; 'none': the sizes as generated (best on real photos). Default: the "
@@ -432,8 +437,8 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--depth", "depth_dir", type=click.Path(), default=None,
               help="Folder of depth images, for images without depth beside them.")
 @_library_call
-def annotate(images, out, checkpoint, samples, views, scales, route_mode, refine_mode, rank, support_weight, fallback,
-             overlays, shard, device, batch_size, depth_dir, problems):
+def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_limit, refine_mode, rank,
+             support_weight, fallback, overlays, shard, device, batch_size, depth_dir, problems):
     """Label every image of IMAGES into OUT, with the bundled model or trained --checkpoint(s).
 
     OUT is a complete Cornell tree (images linked, cpos/cneg, d.tiff depth) with
@@ -442,7 +447,7 @@ def annotate(images, out, checkpoint, samples, views, scales, route_mode, refine
     from .annotator.annotate import annotate as annotate_
 
     s = annotate_(list(checkpoint), images, out, samples=samples, views=views, scales=_floats(scales, "--scales"),
-                  route_mode=route_mode,
+                  route_mode=route_mode, span_limit=span_limit,
                   refine_mode=refine_mode, rank=rank, support_weight=support_weight, overlays=overlays,
                   shard=_shard(shard),
                   fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,

@@ -150,6 +150,28 @@ def test_label_image_clusters_samples_and_maps_back():
     assert [c[1] for c in clusters] == [2, 1]
 
 
+def test_auto_leaves_an_object_wider_than_the_jaws_open_where_the_generator_put_its_label():
+    img = np.full((240, 320, 3), 226, np.uint8)
+    img[100:140, 120:200] = (150, 30, 40)  # regular and solid, 40 px across its minor axis
+    crop = SquareCrop.centred((160, 120), 200, 128)
+    style = RectangleStyle()
+    drawn = [draw_rectangles(crop.apply(img), crop.to_crop(params_to_corners([135, 112, np.pi / 2, 14, 56])), style)]
+
+    def first(max_opening):
+        return next(x for x in label_image(img, drawn, style, crop, refine_mode="none", max_opening=max_opening)
+                    if x.ok)
+
+    # Jaws that open 32 crop px (50 image px) close across the object: the label moves to its centroid.
+    moved = first(32)
+    assert moved.route == "translate" and moved.params[:2] == pytest.approx([160.5, 120.5], abs=1.5)
+    # At 20 crop px (31 image px) they do not: the label stays where the generator put it.
+    kept = first(20)
+    assert kept.route == "keep" and "wider than 31 px" in kept.route_reason
+    assert kept.params[:2] == pytest.approx([135, 112], abs=1.5)
+    # No opening known: every regular object moves, as the paper's module does.
+    assert first(None).route == "translate"
+
+
 def test_crops_of_several_sizes_vote_in_the_image_frame():
     img = np.full((240, 320, 3), 226, np.uint8)
     img[100:140, 120:200] = (150, 30, 40)

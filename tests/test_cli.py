@@ -112,6 +112,7 @@ def test_info_says_what_a_checkpoint_is(pipeline):
     assert "step 2" in out and "head region" in out and hashlib.sha256(best.read_bytes()).hexdigest() in out
     s = json.loads(_ok(["info", best, "--json"]).splitlines()[0])
     assert s["config"]["lambda_l1"] == 1000.0 and s["parameters"] > 0 and s["config"]["seed"] == 1
+    assert f"widest openings {s['config']['opening_p95']:.1f} px (the span limit)" in out
     # The run folder of an ensemble: each member in turn.
     out = _ok(["info", pipeline / "run"])
     assert out.count("sha256 ") == 3 and all(f"seed {k}\n" in out for k in range(3))

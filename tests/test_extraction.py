@@ -109,6 +109,12 @@ def test_object_mask_centroid_and_routing():
     assert c == pytest.approx([140.5, 100.5], abs=1.0)
     shape = object_shape(mask)
     assert route(shape) == ("regular", "solid")
+    # About 40 px across its minor axis: irregular for jaws that span a pixel less, regular for exactly that.
+    assert shape.minor_length == pytest.approx(41, abs=3)
+    across = shape.minor_length
+    too_wide = f"minor extent {across:.0f} px wider than {across - 1:.0f} px"
+    assert route(shape, max_width=across - 1) == ("irregular", too_wide)
+    assert route(shape, max_width=across) == ("regular", "solid")
     ring = _table()
     cv2.circle(ring, (160, 120), 50, (30, 30, 160), -1)
     cv2.circle(ring, (160, 120), 30, (225, 225, 225), -1)

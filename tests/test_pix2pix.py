@@ -164,6 +164,11 @@ def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
     for key in ("generator", "discriminator", "opt_g", "opt_d", "step", "config"):
         assert key in state
     assert state["config"]["median_h"] > 0 and state["config"]["style"]["thickness"] == 2
+    # The widest openings annotate's span limit takes: the 95th percentile of the training pairs' own.
+    rows = pq.read_table(tiny_pairs / "pairs.parquet").to_pylist()
+    train_w = [r["w"] for r in rows if r["split"] == "train"]
+    assert state["config"]["opening_p95"] == pytest.approx(np.percentile(train_w, 95), rel=1e-6)
+    assert state["config"]["opening_p95"] > state["config"]["median_w"]
 
 
 def test_without_validation_pairs_best_is_the_final_weights(tiny_scenes, tmp_path):

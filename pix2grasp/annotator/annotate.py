@@ -249,7 +249,8 @@ class Label:
 
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
                 median_w=None, fallback=None, max_labels=5, mask=None, filled=True,
-                ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT) -> list[Label]:
+                ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT,
+                max_opening: float | None = None) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -283,6 +284,11 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         and their votes (:func:`~pix2grasp.datasets.ranking.rank_order`); without one, by support alone.
     support_weight : float
         How much the votes count beside the ranker (:func:`~pix2grasp.datasets.ranking.rank_order`).
+    max_opening : float, optional
+        The widest the jaws open, in pixels of the (first) crop (the model's
+        ``opening_p95``): ``auto`` leaves an object whose minor extent is wider
+        where the generator put its label (:func:`~.routing.route`'s
+        ``max_width``). None: no limit.
 
     Returns
     -------
@@ -308,6 +314,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     scale = 1.0 / (frames[0] if several else crop).factor
     h_img = median_h * scale if median_h else None
     w_img = median_w * scale if median_w else None
+    max_width = max_opening * scale if max_opening else None
     found, scores, statuses = [], [], []
     for frame in dict.fromkeys(frames):  # each crop's candidates read against that crop's own pixels
         group = [c for c, f in zip(candidates, frames) if f == frame]
@@ -326,7 +333,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         for mean, support, score in vote(params, scores)[:pool]:
             obj = mask if mask is not None else object_mask(image, point=mean[:2])
             shape = object_shape(obj)
-            kind, why = route(shape)
+            kind, why = route(shape, max_width=max_width)
             do_translate = route_mode == "translate" or (route_mode == "auto" and kind == "regular")
             p = translate_to_centroid(mean, shape.centroid) if do_translate and shape is not None else mean[None]
             p = refine(p, refine_mode, h_img, w_img if refine_mode == "fixed" else None, obj)[0]
@@ -349,7 +356,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
-             overlays: bool = False,
+             span_limit: bool = True, overlays: bool = False,
              shard: tuple[int, int] = (0, 1), fallback: str | None = "auto", device: str = "auto",
              batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
              progress: bool = True) -> dict:
@@ -400,6 +407,11 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
         With the ranker, each label's votes count as ``support_weight`` times
         their log beside the ranker's log-odds
         (:func:`~pix2grasp.datasets.ranking.rank_order`; 0: the ranker alone).
+    span_limit : bool
+        ``route_mode='auto'`` leaves an object wider than the model's widest
+        training openings (``TrainConfig.opening_p95``) where the generator put
+        its label. False, or a model trained before 2026-12-18 (the bundled
+        one): every regular object moves to its centroid.
     fallback : {'auto', None, 'geometric', 'ranked'}
         See :func:`label_image`; ``ranked`` needs the model's ranker. ``auto``
         (the default): ``ranked`` where the labels are ordered by the model's
@@ -464,7 +476,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
                                  route_mode=route_mode, refine_mode=refine_mode,
                                  median_h=cfg.median_h and cfg.median_h * to_first,
                                  median_w=cfg.median_w and cfg.median_w * to_first, fallback=fallback, ranker=ranker,
-                                 support_weight=support_weight)
+                                 support_weight=support_weight,
+                                 max_opening=cfg.opening_p95 * to_first if span_limit and cfg.opening_p95 else None)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()

@@ -6,9 +6,20 @@ person judges the object regular and solid; pix2grasp decides from the mask:
 **The routing rule.** An object is *regular* (translate) when all hold:
 solidity (area over convex-hull area) at least ``min_solidity`` (0.90),
 inner holes below ``max_hole_fraction`` (2 %) of its area, and the centroid
-pixel on the object. Otherwise it is *irregular* (keep the generated
+pixel on the object, and (where the gripper's opening is known) a minor
+extent at most ``max_width``. Otherwise it is *irregular* (keep the generated
 position): rings, frames, cups seen from above, U-shapes and most
-non-convex meshes, whose centroid may lie in free space.
+non-convex meshes, whose centroid may lie in free space, and objects wider
+than the jaws open, whose only grasps are at their edges.
+
+**The gripper's span.** A rectangle moved to the centroid keeps its angle and
+opening, so it can only be right where the jaws close across the object there.
+``annotate`` passes as ``max_width`` the widest opening its model was trained
+on (``TrainConfig.opening_p95``, the 95th percentile of the training
+rectangles' openings): a box standing on the table, seen from above as a face
+wider than any labelled grasp and grasped only along its top edge, keeps the
+generator's position. Where the training labels open as wide as the objects
+(the synthetic scenes' grasps across the minor axis), the limit never acts.
 """
 
 from __future__ import annotations
@@ -24,8 +35,21 @@ __all__ = ["route", "translate_to_centroid", "refine", "ROUTES"]
 ROUTES = ("auto", "translate", "keep")
 
 
-def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fraction: float = 0.02) -> tuple[str, str]:
+def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fraction: float = 0.02,
+          max_width: float | None = None) -> tuple[str, str]:
     """Decide regular vs irregular from an object's shape.
+
+    Parameters
+    ----------
+    shape : ObjectShape or None
+        The object (:func:`~pix2grasp.datasets.objects.object_shape`); None: no object found.
+    min_solidity : float
+        Area over convex-hull area below which the object is irregular.
+    max_hole_fraction : float
+        Inner holes' area, as a share of the object's, above which it is irregular.
+    max_width : float, optional
+        Px: an object whose minor extent exceeds it is irregular, too wide for
+        the jaws to close across at its centroid. None: no limit.
 
     Returns
     -------
@@ -40,6 +64,8 @@ def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fracti
     >>> m = np.zeros((50, 50), bool); m[10:40, 15:35] = True
     >>> route(object_shape(m))
     ('regular', 'solid')
+    >>> route(object_shape(m), max_width=15.0)
+    ('irregular', 'minor extent 20 px wider than 15 px')
     """
     if shape is None:
         return "irregular", "no object"
@@ -49,6 +75,8 @@ def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fracti
         return "irregular", "centroid off the object"
     if shape.solidity < min_solidity:
         return "irregular", f"solidity {shape.solidity:.2f}"
+    if max_width is not None and shape.minor_length > max_width:
+        return "irregular", f"minor extent {shape.minor_length:.0f} px wider than {max_width:.0f} px"
     return "regular", "solid"
 
 

@@ -72,7 +72,7 @@ def grasp_scores(fake: np.ndarray, val, index, cfg, filled: bool = True, ranker=
         # label_image in the crop's own frame, with the crop's mask: the annotator's path, at validation's cost.
         frame = SquareCrop(0, 0, val.size, val.size)
         common = dict(median_h=cfg.median_h, median_w=cfg.median_w, mask=val.mask[i] > 127, max_labels=1,
-                      refine_mode=cfg.refine, ranker=ranker)
+                      refine_mode=cfg.refine, ranker=ranker, max_opening=cfg.opening_p95 or None)
         labels = [lab for lab in label_image(val.A[i], list(fake[k]), style, frame, filled=filled, **common) if lab.ok]
         if labels:
             voted = labels[0].voted[None]

@@ -134,6 +134,8 @@ class TrainConfig:
                         metadata={"help": "Rectangle colours and thickness (from the pairs)."})
     median_h: float = _opt(0.0, "Median plate size of the training rectangles in the crop, px.")
     median_w: float = _opt(0.0, "Median opening of the training rectangles in the crop, px.")
+    opening_p95: float = _opt(0.0, "95th percentile of the training rectangles' openings in the crop, px: the widest "
+                                   "the jaws are taken to open (annotate's --span-limit). 0: unknown, no limit.")
 
     @classmethod
     def paper(cls, **kw) -> "TrainConfig":
@@ -189,7 +191,8 @@ class TrainConfig:
         """The training rectangles' median plate size in source-image pixels (``median_h`` is in crop pixels)."""
         return self.median_h * self.crop_size / self.size
 
-    def with_pairs(self, meta: dict, median_h: float, median_w: float) -> "TrainConfig":
-        """This config with the crop, size and style of a pairs folder and its rectangles' medians."""
+    def with_pairs(self, meta: dict, median_h: float, median_w: float, opening_p95: float = 0.0) -> "TrainConfig":
+        """This config with the crop, size and style of a pairs folder and its rectangles' medians (and widest openings)."""
         return replace(self, size=int(meta["size"]), crop=meta["crop"], crop_size=int(meta["crop_size"]),
-                       style=meta["style"], median_h=float(median_h), median_w=float(median_w))
+                       style=meta["style"], median_h=float(median_h), median_w=float(median_w),
+                       opening_p95=float(opening_p95))

@@ -557,7 +557,7 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
         raise InputError(pairs, "no training pairs")
     val = PairData(pairs, "val", config.val_seed)
     h_train, w_train = _sides(data.corners)
-    cfg = config.with_pairs(data.meta, np.median(h_train), np.median(w_train))
+    cfg = config.with_pairs(data.meta, np.median(h_train), np.median(w_train), np.percentile(w_train, 95))
     style = RectangleStyle.from_dict(cfg.style)
     models = _Models.build(cfg, dev)
     ranker = fit_training_ranker(data, cfg) if cfg.rank == "learned" else None
