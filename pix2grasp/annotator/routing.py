@@ -12,14 +12,14 @@ position): rings, frames, cups seen from above, U-shapes and most
 non-convex meshes, whose centroid may lie in free space, and objects wider
 than the jaws open, whose only grasps are at their edges.
 
-**The gripper's span.** A rectangle moved to the centroid keeps its angle and
+**The span limit.** A rectangle moved to the centroid keeps its angle and
 opening, so it can only be right where the jaws close across the object there.
 ``annotate`` passes as ``max_width`` the widest opening its model was trained
 on (``TrainConfig.opening_p95``, the 95th percentile of the training
 rectangles' openings): a box standing on the table, seen from above as a face
 wider than any labelled grasp and grasped only along its top edge, keeps the
 generator's position. Where the training labels open as wide as the objects
-(the synthetic scenes' grasps across the minor axis), the limit never acts.
+(the synthetic scenes' grasps across the minor axis), the limit seldom acts.
 """
 
 from __future__ import annotations
