@@ -59,7 +59,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     from .annotator.scoring import grasp_scores
     from .datasets.images import list_images
     from .generators.pix2pix.bundle import BUNDLED_MODEL, export_generator
-    from .generators.pix2pix.config import TrainConfig
+    from .generators.pix2pix.config import PAIRS_FIELDS, TrainConfig
     from .generators.pix2pix.pairs import make_pairs
     from .generators.pix2pix.training import load_checkpoint, train
     from .generators.scenes.render import generate_scenes
@@ -92,7 +92,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     runs.append(work / "real")
     echo(f"trained on {real}: {time.perf_counter() - t0:.0f} s")
     recipe_fields = {k: v for k, v in asdict(tuned).items()
-                     if k not in ("style", "median_h", "median_w", "opening_p95", "init", "size", "crop", "crop_size")}
+                     if k not in (*PAIRS_FIELDS, "init")}
     steps = f"{r['steps']} steps, final weights"
     provenance = {
         "data": data,

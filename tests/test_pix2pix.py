@@ -1,6 +1,6 @@
 import os
 import socket
-from dataclasses import replace
+from dataclasses import asdict, replace
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -10,7 +10,7 @@ import torch
 from pix2grasp.datasets.drawing import RectangleStyle
 from pix2grasp.datasets.problems import InputError
 from pix2grasp.generators.pix2pix.networks import count_parameters, define_D, define_G
-from pix2grasp.generators.pix2pix.config import TrainConfig
+from pix2grasp.generators.pix2pix.config import PAIRS_FIELDS, TrainConfig
 from pix2grasp.generators.pix2pix.pairs import PairData
 from pix2grasp.generators.pix2pix.training import load_checkpoint, train
 
@@ -169,6 +169,10 @@ def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
     train_w = [r["w"] for r in rows if r["split"] == "train"]
     assert state["config"]["opening_p95"] == pytest.approx(np.percentile(train_w, 95), rel=1e-6)
     assert state["config"]["opening_p95"] > state["config"]["median_w"]
+    # Exactly the fields named as the pairs' come from them: a recipe does not set them.
+    meta = {"size": 96, "crop": "labels", "crop_size": 150, "style": {"thickness": 3}}
+    before, after = asdict(TrainConfig()), asdict(TrainConfig().with_pairs(meta, 5.0, 9.0, 17.0))
+    assert {k for k in before if before[k] != after[k]} == set(PAIRS_FIELDS)
 
 
 def test_without_validation_pairs_best_is_the_final_weights(tiny_scenes, tmp_path):

@@ -79,8 +79,8 @@ def export_generator(checkpoint, out, *, provenance: dict, config: dict | None =
     generator = {k: v.half() if v.is_floating_point() else v for k, v in state["generator"].items()}
     # ``init`` is a path on the training machine; the provenance says what the run started from.
     slim = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": int(state["step"]),
-            "config": {**state["config"], "init": "", **(config or {})}, "generator": generator, "metrics": state.get("metrics", {}),
-            "ranker": state.get("ranker"),
+            "config": {**state["config"], "init": "", **(config or {})}, "generator": generator,
+            "metrics": state.get("metrics", {}), "ranker": state.get("ranker"),
             "provenance": {**provenance, "package_version": __version__, "step": int(state["step"]),
                            "weights_sha256": weights_digest(generator)}}
     return save_checkpoint(out, slim)

@@ -29,13 +29,16 @@ from dataclasses import dataclass, field, fields, replace
 
 from ...datasets.drawing import RectangleStyle
 
-__all__ = ["HEADS", "PAPER", "PAPER_SCALE", "RANKS", "RECIPE_FIELDS", "REFINES", "SCALES", "TrainConfig"]
+__all__ = ["HEADS", "PAIRS_FIELDS", "PAPER", "PAPER_SCALE", "RANKS", "RECIPE_FIELDS", "REFINES", "SCALES",
+           "TrainConfig"]
 
 HEADS = ("image", "layer", "region")
 #: How a label's plate size h and opening w are set (:func:`pix2grasp.annotator.routing.refine`).
 REFINES = ("fixed", "measured", "none")
 #: How the voted rectangles of an image are ordered: by a ranker fitted on the training labels, or by votes alone.
 RANKS = ("learned", "votes")
+#: The fields :meth:`TrainConfig.with_pairs` takes from a pairs folder and its training rectangles, not a recipe.
+PAIRS_FIELDS = ("size", "crop", "crop_size", "style", "median_h", "median_w", "opening_p95")
 #: The recipe fields: what ``--paper`` sets and an explicit flag must not contradict.
 RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "moment_weight", "best_of", "lambda_l1", "refine", "rank")
 #: The paper's values of the recipe fields.
@@ -57,10 +60,11 @@ def _opt(default, help: str, **kw):
 class TrainConfig:
     """Everything a run needs and a checkpoint records.
 
-    ``size``, ``crop``, ``crop_size``, ``style``, ``median_h`` and ``median_w``
-    come from the pairs (:meth:`with_pairs`); the rest are training choices,
-    each documented by its ``metadata['help']``. Frozen: derive a changed
-    copy with :func:`dataclasses.replace`.
+    :data:`PAIRS_FIELDS` (the crop, size and style, the training rectangles'
+    medians and widest openings) come from the pairs (:meth:`with_pairs`);
+    the rest are training choices, each documented by its
+    ``metadata['help']``. Frozen: derive a changed copy with
+    :func:`dataclasses.replace`.
 
     Examples
     --------
@@ -192,7 +196,7 @@ class TrainConfig:
         return self.median_h * self.crop_size / self.size
 
     def with_pairs(self, meta: dict, median_h: float, median_w: float, opening_p95: float = 0.0) -> "TrainConfig":
-        """This config with the crop, size and style of a pairs folder and its rectangles' medians (and widest openings)."""
+        """This config with the :data:`PAIRS_FIELDS` of a pairs folder and its training rectangles."""
         return replace(self, size=int(meta["size"]), crop=meta["crop"], crop_size=int(meta["crop_size"]),
                        style=meta["style"], median_h=float(median_h), median_w=float(median_w),
                        opening_p95=float(opening_p95))
