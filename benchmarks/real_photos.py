@@ -345,21 +345,27 @@ def _train_seconds(run: Path) -> float:
     return float(pq.read_table(run / "metrics.parquet", columns=["seconds"]).column("seconds").to_pylist()[-1])
 
 
-def score(annotations: Path, gt: Path, pix2pix_only: bool, top_k: int = 1) -> tuple[float, dict]:
+def score(annotations: Path, gt: Path, pix2pix_only: bool, top_k: int = 1, sheet: Path | None = None
+          ) -> tuple[float, dict]:
     """Accuracy of an annotate run on ``gt``; with ``pix2pix_only`` the fallback's labels count as missing.
 
     ``top_k`` > 1: an image is right where any of its first ``top_k`` labels is (the metric's top-k).
+    ``sheet``: also write a contact sheet of the scored images there, the wrong ones first.
     """
     import pyarrow as pa
 
-    from pix2grasp.datasets.convert import evaluate
+    from pix2grasp.datasets.convert import evaluate, evaluation_sheet
+    from pix2grasp.datasets.images import write_rgb
     from pix2grasp.datasets.problems import Problems
     from pix2grasp.datasets.tables import read_table
 
     table = read_table(annotations / "annotations.parquet")
     if pix2pix_only:
         table = table.filter(pa.array(np.array(table.column("source").to_pylist()) == "pix2pix"))
-    return per_image(evaluate(table, gt, top_k=top_k, problems=Problems(echo=None))[0])
+    result = evaluate(table, gt, top_k=top_k, problems=Problems(echo=None))[0]
+    if sheet is not None:
+        write_rgb(sheet, evaluation_sheet(table, gt, result, top_k=top_k, problems=Problems(echo=None)))
+    return per_image(result)
 
 
 def fold_dirs(out: Path, name: str, fold: str) -> tuple[Path, Path, Path]:
@@ -465,7 +471,8 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         dest = work / f"annotate_{tag}"
         annotate(latest if tag == "latest" else model, held, dest, device="cpu", progress=False,
                  problems=Problems(echo=None), **{"fallback": None, **options, **kw})
-        row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag not in ("fallback", "ranked"))
+        row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag not in ("fallback", "ranked"),
+                                                sheet=work / "alone_sheet.png" if tag == "alone" else None)
     # Every saved checkpoint, by votes and by the run's ranker (a run without one falls back to votes), and
     # with the baseline ranked in.
     every = {"votes": [], "learned": []} | ({"ranked": []} if ranked else {})

@@ -114,10 +114,16 @@ def merge(parts, dst):
 @click.option("--angle", "angle_threshold", default=30.0, show_default=True, help="Angle difference limit, degrees.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of a table.")
 @click.option("--out", type=click.Path(), default=None, help="Write per-image results to this .parquet.")
+@click.option("--sheet", type=click.Path(), default=None,
+              help="Write a contact sheet of the scored images to this PNG, wrong ones first: ground truth green, "
+                   "labels blue if right, red if wrong.")
+@click.option("--sheet-limit", default=48, show_default=True, help="At most this many images on the sheet.")
 @_library_call
-def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out, problems):
+def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out, sheet, sheet_limit, problems):
     """Score predictions PRED against ground truth GT with the rectangle metric."""
     from .datasets.convert import evaluate as evaluate_
+    from .datasets.convert import evaluation_sheet
+    from .datasets.images import write_rgb
     from .datasets.tables import write_table
 
     result, breakdown = evaluate_(pred, gt, top_k=top_k, iou_threshold=iou_threshold,
@@ -151,6 +157,11 @@ def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out, prob
         click.echo(problems.summary())
     if out:
         click.echo(f"wrote per-image results -> {out}", err=as_json)
+    if sheet:
+        write_rgb(sheet, evaluation_sheet(pred, gt, result, top_k=top_k, limit=sheet_limit, problems=Problems(echo=None)))
+        shown = min(sheet_limit, result.images)
+        click.echo(f"wrote a sheet of {shown} images ({min(shown, result.images - result.n_correct)} wrong) -> {sheet}",
+                   err=as_json)
 
 
 @main.command()

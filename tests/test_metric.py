@@ -70,3 +70,37 @@ def test_evaluate_folders_with_breakdown(tmp_path):
     assert breakdown["category"]["regular"]["accuracy"] == 0.5
     assert breakdown["category"]["hollow"]["accuracy"] == 0.5
     assert isinstance(result.to_table(), pa.Table)
+
+
+def test_the_sheet_shows_the_wrong_images_first_in_the_metric_s_colours(tmp_path):
+    from click.testing import CliRunner
+
+    from pix2grasp.cli import main
+    from pix2grasp.datasets.convert import evaluation_sheet
+    from pix2grasp.datasets.drawing import RIGHT_COLOR, TRUTH_COLOR, WRONG_COLOR
+    from pix2grasp.datasets.images import read_rgb, write_rgb
+
+    sq = params_to_corners([50, 50, 0, 10, 20])
+    for i in range(3):  # pcd0100 right, pcd0101 wrong, pcd0102 without a label
+        write_rgb(tmp_path / "gt" / "01" / f"pcd010{i}r.png", np.full((100, 120, 3), 230, np.uint8))
+        write_cornell_rectangles(tmp_path / "gt" / "01" / f"pcd010{i}cpos.txt", sq)
+    write_cornell_rectangles(tmp_path / "pred" / "pcd0100cpos.txt", sq + [4, 3])
+    write_cornell_rectangles(tmp_path / "pred" / "pcd0101cpos.txt", sq + 30)
+    result, _ = evaluate(tmp_path / "pred", tmp_path / "gt")
+    assert result.correct.tolist() == [True, False, False]
+    sheet = evaluation_sheet(tmp_path / "pred", tmp_path / "gt", result, tile=128)
+    assert sheet.shape == (128, 3 * 128, 3)
+    tiles = [sheet[:, k * 128:(k + 1) * 128] for k in range(3)]
+
+    def has(tile, color):
+        return bool((tile == color).all(axis=-1).any())
+
+    assert [has(t, WRONG_COLOR) for t in tiles] == [True, False, False]  # pcd0101, pcd0102, then pcd0100
+    assert [has(t, RIGHT_COLOR) for t in tiles] == [False, False, True]
+    green = [(t[..., 1].astype(int) - t[..., [0, 2]].max(axis=-1) > 100).sum() for t in tiles]
+    assert min(green) > 20 and TRUTH_COLOR[1] > 100 + max(TRUTH_COLOR[0], TRUTH_COLOR[2])  # the truth's 1 px lines
+    r = CliRunner().invoke(main, ["evaluate", str(tmp_path / "pred"), str(tmp_path / "gt"), "--sheet",
+                                  str(tmp_path / "sheet.png"), "--sheet-limit", "2"])
+    assert r.exit_code == 0, r.output
+    assert "a sheet of 2 images (2 wrong)" in r.output
+    assert read_rgb(tmp_path / "sheet.png").shape == (256, 512, 3)  # two tiles of the default 256 px

@@ -13,6 +13,8 @@ import numpy as np
 import pyarrow as pa
 
 from .cornell import CornellDataset, GraspSample
+from .drawing import contact_sheet, review_tile
+from .images import read_rgb
 from .jacquard import JacquardDataset
 from .label_studio import read_review_export, review_summary, write_review_project
 from .metric import Evaluation, evaluate_rectangles
@@ -20,7 +22,8 @@ from .problems import InputError, Problems
 from .tables import read_table, samples_to_table, table_corners, table_parts, table_to_samples, write_table
 from .trees import write_cornell_tree, write_jacquard_tree
 
-__all__ = ["detect_format", "read_samples", "read_rectangle_table", "convert", "evaluate", "FORMATS"]
+__all__ = ["detect_format", "read_samples", "read_rectangle_table", "convert", "evaluate", "evaluation_sheet",
+           "FORMATS"]
 
 FORMATS = ("cornell", "jacquard", "parquet", "label-studio")
 
@@ -150,6 +153,74 @@ def convert(src, dst, *, to: str | None = None, depth_dir=None, image_root: str 
     return summary
 
 
+def _scored_tables(pred, gt, problems: Problems) -> tuple[pa.Table, pa.Table, list, dict | None]:
+    """The predictions and ground-truth positives the metric compares, the predictions' ids in the
+    ground truth's terms, and the human review's summary where the ground truth is one."""
+    p = read_rectangle_table(pred, problems, require_images=False)
+    g = read_rectangle_table(gt, problems)
+    p_mask = np.array(p.column("label").to_pylist()) == "positive"
+    if "status" in p.column_names:
+        p_mask &= np.array(p.column("status").to_pylist()) == "ok"
+    review = review_summary(g) if "review" in g.column_names else None
+    g_mask = np.array(g.column("label").to_pylist()) == "positive"
+    p, g = p.filter(pa.array(p_mask)), g.filter(pa.array(g_mask))
+    return p, g, _prediction_ids(p, set(g.column("image_id").to_pylist())), review
+
+
+def evaluation_sheet(pred, gt, evaluation: Evaluation, *, top_k: int = 1, limit: int = 48, columns: int = 6,
+                     tile: int = 256, problems: Problems | None = None) -> np.ndarray:
+    """A contact sheet of scored images, the wrong ones first: what the metric saw, to look at.
+
+    Parameters
+    ----------
+    pred, gt
+        As for :func:`evaluate`; the ground truth's images must be readable
+        (its root is the folder, or the root stored with a table).
+    evaluation : Evaluation
+        :func:`evaluate`'s result for the same ``pred``, ``gt`` and ``top_k``.
+    top_k : int
+        How many of each image's labels were scored (they are drawn).
+    limit : int
+        At most this many images: every wrong one before any right one, each
+        group in the evaluation's order.
+    columns, tile : int
+        Tiles per row, and each tile's side in px.
+    problems : Problems, optional
+
+    Returns
+    -------
+    sheet : ndarray, shape (rows * tile, columns * tile, 3), uint8
+        One :func:`~pix2grasp.datasets.drawing.review_tile` per image (ground
+        truth green, labels blue if right and red if wrong), captioned with
+        the image id, the verdict and the best IoU of an angle-qualified label.
+
+    Examples
+    --------
+    >>> result, _ = evaluate("out/labels/annotations.parquet", "cornell/")  # doctest: +SKIP
+    >>> write_rgb("mistakes.png", evaluation_sheet("out/labels/annotations.parquet", "cornell/", result))  # doctest: +SKIP
+    """
+    problems = problems if problems is not None else Problems()
+    p, g, p_ids, _ = _scored_tables(pred, gt, problems)
+    if evaluation.images == 0:
+        raise ValueError("no scored images to draw")
+    meta = {k.decode(): v.decode() for k, v in (g.schema.metadata or {}).items()}
+    root = Path(meta.get("root") or ".")
+    g_ids = np.array(g.column("image_id").to_pylist(), dtype=object)
+    p_ids = np.array(p_ids, dtype=object)
+    g_corners, p_corners = table_corners(g), table_corners(p)
+    p_rank = p.column("rect_index").to_numpy()
+    image_of = dict(zip(g_ids[::-1], g.column("image").to_pylist()[::-1]))
+    order = np.concatenate([np.flatnonzero(~evaluation.correct), np.flatnonzero(evaluation.correct)])[:limit]
+    tiles, captions = [], []
+    for i in order:
+        name, right = evaluation.image_id[i], bool(evaluation.correct[i])
+        labels = p_corners[(p_ids == name) & (p_rank < top_k)]
+        tiles.append(review_tile(read_rgb(root / image_of[name]), g_corners[g_ids == name], labels, right, tile=tile))
+        verdict = "right" if right else ("no label" if not evaluation.has_prediction[i] else "wrong")
+        captions.append(f"{name} {verdict}" + (f" IoU {evaluation.best_iou[i]:.2f}" if len(labels) else ""))
+    return contact_sheet(tiles, columns=min(columns, len(tiles)), captions=captions, tile=tile)
+
+
 def _prediction_ids(pred: pa.Table, gt_ids: set) -> list:
     """The predictions' image ids in the ground truth's terms.
 
@@ -207,15 +278,7 @@ def evaluate(
         :func:`~pix2grasp.datasets.label_studio.review_summary`.
     """
     problems = problems if problems is not None else Problems()
-    p = read_rectangle_table(pred, problems, require_images=False)
-    g = read_rectangle_table(gt, problems)
-    p_mask = np.array(p.column("label").to_pylist()) == "positive"
-    if "status" in p.column_names:
-        p_mask &= np.array(p.column("status").to_pylist()) == "ok"
-    review = review_summary(g) if "review" in g.column_names else None
-    g_mask = np.array(g.column("label").to_pylist()) == "positive"
-    p, g = p.filter(pa.array(p_mask)), g.filter(pa.array(g_mask))
-    p_ids = _prediction_ids(p, set(g.column("image_id").to_pylist()))
+    p, g, p_ids, review = _scored_tables(pred, gt, problems)
     result = evaluate_rectangles(
         table_corners(p),
         p_ids,

@@ -1,5 +1,9 @@
 """Drawing grasp rectangles onto images, and contact sheets of drawn samples.
 
+Review pictures (:func:`review_tile`, ``pix2grasp evaluate --sheet``) draw each rectangle in one
+colour: the ground truth thin green, a scored label thick blue where it is right and red where it
+is wrong.
+
 Paired Pix2Pix targets use these colours: opening edges (p0->p1,
 p2->p3) yellow, plate edges (p1->p2, p3->p0) green, drawn after cropping and
 resizing so that lines stay crisp. Colours and thickness are parameters and
@@ -13,7 +17,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-__all__ = ["RectangleStyle", "DEFAULT_STYLE", "draw_rectangles", "fill_rectangles", "contact_sheet"]
+__all__ = ["RectangleStyle", "DEFAULT_STYLE", "draw_rectangles", "fill_rectangles", "contact_sheet", "review_tile",
+           "TRUTH_COLOR", "RIGHT_COLOR", "WRONG_COLOR"]
 
 
 @dataclass(frozen=True)
@@ -135,3 +140,67 @@ def contact_sheet(images, columns: int = 4, captions=None, tile: int = 256) -> n
         row += [np.full_like(tiles[0], 255)] * (columns - len(row))
         rows.append(np.concatenate(row, axis=1))
     return np.concatenate(rows, axis=0)
+
+
+#: Colours of review pictures (:func:`review_tile`), RGB: the ground truth, a right label, a wrong one.
+TRUTH_COLOR = (0, 200, 0)
+RIGHT_COLOR = (30, 110, 255)
+WRONG_COLOR = (255, 40, 40)
+
+
+def review_tile(image: np.ndarray, truth, predicted, right: bool, tile: int = 256, margin: float = 0.5,
+                min_side: float = 120.0) -> np.ndarray:
+    """A square view of one scored image: its ground truth and its labels, zoomed on them.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3), uint8
+    truth : array_like, shape (N, 4, 2)
+        Ground-truth rectangles, Cornell corner order, pixel-corner coordinates (px).
+    predicted : array_like, shape (M, 4, 2)
+        The labels that were scored (the top k), same convention; M may be 0.
+    right : bool
+        The metric's verdict: the labels are drawn blue if right, red if wrong.
+    tile : int
+        Side of the returned tile, px.
+    margin : float
+        Context around the rectangles' bounding square, as a share of its side.
+    min_side : float
+        The smallest window taken from the image, px, so that a small object keeps its surroundings.
+
+    Returns
+    -------
+    tile : ndarray, shape (tile, tile, 3), uint8
+        The window (padded with grey past the image's border) resized to ``tile``, with the ground
+        truth drawn 1 px green and the labels 2 px, after resizing so that lines stay crisp.
+
+    Examples
+    --------
+    >>> img = np.full((100, 100, 3), 255, np.uint8)
+    >>> box = [[[40, 40], [60, 40], [60, 50], [40, 50]]]
+    >>> t = review_tile(img, box, box, right=False, tile=64)
+    >>> t.shape, bool((t == WRONG_COLOR).all(axis=-1).any())
+    ((64, 64, 3), True)
+    """
+    truth = np.asarray(truth, dtype=np.float64).reshape(-1, 4, 2)
+    predicted = np.asarray(predicted, dtype=np.float64).reshape(-1, 4, 2)
+    points = np.concatenate([truth, predicted]).reshape(-1, 2)
+    points = points[np.isfinite(points).all(axis=1)]
+    h, w = image.shape[:2]
+    if len(points):
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        centre, side = (lo + hi) / 2, max(float((hi - lo).max()) * (1 + 2 * margin), min_side)
+    else:
+        centre, side = np.array([w / 2, h / 2]), float(max(h, w))
+    scale = tile / side
+    # Pixel-corner coordinates: the window's corner maps to 0, and every source pixel to `scale` tile pixels.
+    shift = tile / 2 - centre * scale
+    view = cv2.warpAffine(np.ascontiguousarray(image), np.array([[scale, 0, shift[0] - 0.5 + 0.5 * scale],
+                                                                 [0, scale, shift[1] - 0.5 + 0.5 * scale]]),
+                          (tile, tile), flags=cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR,
+                          borderMode=cv2.BORDER_CONSTANT, borderValue=(128, 128, 128))
+    finite = np.isfinite(truth).all(axis=(1, 2))
+    out = draw_rectangles(view, truth[finite] * scale + shift, RectangleStyle(TRUTH_COLOR, TRUTH_COLOR, 1),
+                          antialias=True)
+    color = RIGHT_COLOR if right else WRONG_COLOR
+    return draw_rectangles(out, predicted * scale + shift, RectangleStyle(color, color, 2), antialias=True)
