@@ -75,13 +75,15 @@ def _evaluate_demo(out: Path, held: Path, checkpoint, test_ids, by_id, problems)
     import pyarrow as pa
 
     from .annotator.annotate import write_baseline
-    from .datasets.convert import evaluate
+    from .datasets.convert import evaluate, evaluation_sheet
+    from .datasets.images import write_rgb
     from .datasets.tables import read_table
     from .generators.pix2pix.config import TrainConfig
     from .generators.pix2pix.training import load_checkpoint
 
     table = read_table(out / "annotate" / "annotations.parquet")
     result, breakdown = evaluate(table, held, problems=problems)
+    write_rgb(out / "mistakes.png", evaluation_sheet(table, held, result, limit=24, problems=problems))
     # Pix2Pix alone: images whose label fell back to the geometric baseline count as rejected (wrong).
     own = table.filter(pa.array(np.array(table.column("source").to_pylist()) == "pix2pix"))
     alone, alone_break = evaluate(own, held, problems=problems)
@@ -241,6 +243,8 @@ which then got the geometric baseline's label (<code>source = geometric</code>).
 <p>pix2grasp (Pix2Pix, geometric fallback for rejects) <b>{ev['accuracy']:.1%}</b>; Pix2Pix alone
 {ev['pix2pix_accuracy']:.1%}; geometric baseline {ev['baseline_accuracy']:.1%}; on {ev['images']} held-out images.</p>
 <table><tr><th>category</th><th>images</th><th>pix2grasp</th><th>Pix2Pix alone</th><th>baseline</th></tr>{rows}</table>
+<p>The scored labels, wrong ones first (ground truth green; a label blue where right, red where wrong):</p>
+<img src="mistakes.png" width="1024">
 <h2>5. Calibration</h2><p>40 simulated observations, 1 mm noise: RMS {cal['rms'] * 1000:.2f} mm; camera pose error
 {cal['truth_position_error'] * 1000:.2f} mm, {cal['truth_rotation_error_deg']:.3f}&deg;. <a href="calib.json">calib.json</a></p>
 <h2>6. Feasibility on the Baxter</h2><p>{chk['feasible']}/{chk['labels']} labels feasible ({chk['feasible_share']:.1%}):

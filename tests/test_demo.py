@@ -26,8 +26,10 @@ def test_the_whole_pipeline_end_to_end(tmp_path):
     assert chk["labels"] == sum(r["status"] == "ok" for r in table) == st["annotate"]["labels"]
     assert sum(chk["reasons"].values()) == chk["labels"] and chk["feasible"] == chk["reasons"].get("ok", 0)
     index = (tmp_path / "demo" / "index.html").read_text()
-    for link in ("scenes/preview.png", "annotate/index.html", "check/report.html", "training.png", "run/samples/step_"):
+    for link in ("scenes/preview.png", "annotate/index.html", "check/report.html", "training.png", "run/samples/step_",
+                 "mistakes.png"):
         assert link in index
+    assert (tmp_path / "demo" / "mistakes.png").is_file()
     assert json.loads((tmp_path / "demo" / "summary.json").read_text())["stages"]["scenes"]["images"] == 16
     assert any(line.startswith("[check]") for line in lines)
 
