@@ -249,6 +249,10 @@ RECIPES = {
     **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit":
        _no_validation(seed, members=3, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True))
        for seed, sets in _SEED_SETS},
+    # The four seed sets' twelve runs voting together, annotated as the README's recipe is: does a larger vote
+    # steady the worst fold? Twelve runs of 1,000 steps train in about 21 minutes a fold on 2 cores.
+    "region sizes-as-drawn 12 seeds 1000 steps no validation scales 0.8,1 support 1 span limit": _no_validation(
+        0, members=12, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True)),
     # Training crops enlarged by a further 1 + U(0, 0.25) (train --zoom 0.25): objects seen at 1.12 to 1.40 times
     # the pair's scale, the range the two crops at inference show them at (1 and 1.25) and beyond.
     **{f"region sizes-as-drawn 1000 steps no validation zoom 0.25 seed{k} scales 0.8,1": _no_validation(
