@@ -249,6 +249,17 @@ RECIPES = {
     **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit":
        _no_validation(seed, members=3, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True))
        for seed, sets in _SEED_SETS},
+    # Labels drawn with their centre off the object seated on it along their opening (annotate --seat, its default
+    # since 2026-12-18): the same runs as the rows they name, annotated again.
+    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat":
+       _no_validation(seed, members=3, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True,
+                                                     seat=True))
+       for seed, sets in _SEED_SETS},
+    "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 span limit seat": _no_validation(
+        0, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True, seat=True)),
+    # The bundled model's recipe as it ships: no span limit (its opening_p95 is 0), the seat on.
+    "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat": _no_validation(
+        0, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, seat=True)),
     # The four seed sets' twelve runs voting together, annotated as the README's recipe is: does a larger vote
     # steady the worst fold? Twelve runs of 1,000 steps train in about 21 minutes a fold on 2 cores.
     "region sizes-as-drawn 12 seeds 1000 steps no validation scales 0.8,1 support 1 span limit": _no_validation(
@@ -461,10 +472,11 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         seconds += _train_seconds(refit)
     row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": " ".join(map(str, runs)),
            "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"])}
-    # One crop of the training side, the ranker alone and no span limit unless a recipe names them: every row
-    # measured before annotate's defaults became two crops, the votes beside the ranker (2026-12-17) and the span
-    # limit (2026-12-18) was scored so.
-    options = {"scales": (1.0,), "support_weight": 0.0, "span_limit": False, **recipe.get("annotate", {})}
+    # One crop of the training side, the ranker alone, no span limit and no seat unless a recipe names them: every
+    # row measured before annotate's defaults became two crops, the votes beside the ranker (2026-12-17), the span
+    # limit and the seat on the object (2026-12-18) was scored so.
+    options = {"scales": (1.0,), "support_weight": 0.0, "span_limit": False, "seat": False,
+               **recipe.get("annotate", {})}
     # The baseline's rectangle ranked among the generated ones needs the run's ranker.
     ranked = best.get("ranker") is not None and TrainConfig.from_dict(best["config"]).rank == "learned"
     # Pix2Pix's labels alone (fallback None) unless a tag says otherwise.

@@ -425,6 +425,9 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--span-limit/--no-span-limit", default=True, show_default=True,
               help="With --route auto, an object wider than the model's widest training openings (95th percentile) "
                    "keeps the generator's position: the jaws could not close across it at its centroid.")
+@click.option("--seat/--no-seat", default=True, show_default=True,
+              help="A label drawn with its centre off the object (in a hole, past an edge) moves along its opening "
+                   "onto the nearest stretch of the object; the table's seat_shift column says how far (px).")
 @click.option("--refine", "refine_mode", type=click.Choice(REFINES), default=None,
               help="'fixed': plate size and opening from the training medians; 'measured': opening from the object "
                    "mask across the grasp; 'none': the sizes as generated (best on real photos). Default: the "
@@ -448,7 +451,7 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--depth", "depth_dir", type=click.Path(), default=None,
               help="Folder of depth images, for images without depth beside them.")
 @_library_call
-def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_limit, refine_mode, rank,
+def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_limit, seat, refine_mode, rank,
              support_weight, fallback, overlays, shard, device, batch_size, depth_dir, problems):
     """Label every image of IMAGES into OUT, with the bundled model or trained --checkpoint(s).
 
@@ -458,7 +461,7 @@ def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_l
     from .annotator.annotate import annotate as annotate_
 
     s = annotate_(list(checkpoint), images, out, samples=samples, views=views, scales=_floats(scales, "--scales"),
-                  route_mode=route_mode, span_limit=span_limit,
+                  route_mode=route_mode, span_limit=span_limit, seat=seat,
                   refine_mode=refine_mode, rank=rank, support_weight=support_weight, overlays=overlays,
                   shard=_shard(shard),
                   fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,

@@ -172,6 +172,28 @@ def test_auto_leaves_an_object_wider_than_the_jaws_open_where_the_generator_put_
     assert first(None).route == "translate"
 
 
+def test_a_label_drawn_in_a_ring_s_hole_is_seated_on_the_rim_along_its_opening():
+    img = np.full((240, 320, 3), 226, np.uint8)
+    img[80:160, 120:200] = (150, 30, 40)
+    img[100:140, 140:180] = 226  # a square ring, rims 20 px wide; its centroid is in the hole
+    crop = SquareCrop.centred((160, 120), 200, 128)
+    style = RectangleStyle()
+    drawn = [draw_rectangles(crop.apply(img), crop.to_crop(params_to_corners([152, 120, 0.0, 14, 40])), style)]
+
+    def first(seat):
+        return next(x for x in label_image(img, drawn, style, crop, refine_mode="none", seat=seat) if x.ok)
+
+    kept = first(False)
+    assert kept.route == "keep" and kept.seat_shift == 0.0  # the holes send it to keep, in the hole
+    assert kept.params[:2] == pytest.approx([152, 120], abs=1.5)
+    seated = first(True)
+    # Along its opening (x) onto the nearer rim, x 120 to 140, centred on it; angle and size as drawn.
+    assert seated.params[0] == pytest.approx(130, abs=1.5) and seated.params[1] == pytest.approx(120, abs=1.5)
+    assert seated.seat_shift == pytest.approx(kept.params[0] - seated.params[0], abs=0.01)
+    assert seated.params[2:] == pytest.approx(kept.params[2:])
+    assert seated.voted == pytest.approx(kept.voted)  # the generator's own rectangle is still recorded
+
+
 def test_crops_of_several_sizes_vote_in_the_image_frame():
     img = np.full((240, 320, 3), 226, np.uint8)
     img[100:140, 120:200] = (150, 30, 40)

@@ -23,7 +23,9 @@ with its status. With
 geometric baseline instead (``source = geometric``); with ``fallback='ranked'``
 (``annotate``'s default for a model with a ranker) the baseline's rectangle
 also joins the ranker's pool and comes first where the ranker rates it above
-the first Pix2Pix label.
+the first Pix2Pix label. Last, a generated label whose centre is off its
+object (in a hole, beside an edge) is seated on it along its opening
+(``seat=True``, :func:`~.routing.seat_on_object`).
 
 Outputs: ``OUT`` is a complete Cornell tree of the labelled images (see
 :mod:`pix2grasp.datasets.trees`: ``01/pcd0100r.png`` linked to the input,
@@ -58,7 +60,7 @@ from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_sh
 from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entry
 from ..generators.pix2pix.config import SCALES
 from .extraction import extract_pose
-from .routing import ROUTES, refine, route, translate_to_centroid
+from .routing import ROUTES, refine, route, seat_on_object, translate_to_centroid
 
 __all__ = ["Label", "extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image",
            "write_baseline", "RANK_POOL", "FALLBACKS"]
@@ -230,6 +232,9 @@ class Label:
         The candidates' mean before routing and refinement (the generator's own rectangle).
     rank_score : float
         The ranker's probability that the label is right; NaN without a ranker.
+    seat_shift : float
+        How far the label was moved along its opening onto its object, px
+        (:func:`~.routing.seat_on_object`; 0: drawn on it).
     """
 
     params: np.ndarray
@@ -241,6 +246,7 @@ class Label:
     support: int
     voted: np.ndarray
     rank_score: float = float("nan")
+    seat_shift: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -250,7 +256,7 @@ class Label:
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
                 median_w=None, fallback=None, max_labels=5, mask=None, filled=True,
                 ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT,
-                max_opening: float | None = None) -> list[Label]:
+                max_opening: float | None = None, seat: bool = True) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -289,6 +295,9 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         ``opening_p95``): ``auto`` leaves an object whose minor extent is wider
         where the generator put its label (:func:`~.routing.route`'s
         ``max_width``). None: no limit.
+    seat : bool
+        Move each Pix2Pix label whose centre is off its object along its
+        opening onto it (:func:`~.routing.seat_on_object`), after ordering.
 
     Returns
     -------
@@ -299,7 +308,8 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     References
     ----------
     The paper's pipeline after the generator: pose extraction (Algorithm 1),
-    Pose Translation of regular objects to the centroid, refinement.
+    Pose Translation of regular objects to the centroid, refinement; then
+    (not in the paper) the ranker's order and the seat on the object.
     """
     if route_mode not in ROUTES:
         raise ValueError(f"route must be one of {', '.join(ROUTES)}, got {route_mode!r}")
@@ -324,7 +334,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         statuses += status
     nothing = np.full(5, np.nan)
     rejected = [Label(nothing, st, 0.0, "pix2pix", "", "", 1, nothing) for st in statuses]
-    labels = []
+    labels, masks = [], []
     corners = np.concatenate(found) if found else np.zeros((0, 4, 2))
     scores = np.concatenate(scores) if scores else np.zeros(0)
     if len(corners):
@@ -340,6 +350,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
             chance = float(ranker.score(p[None], obj, shape)[0]) if ranker is not None and shape is not None else np.nan
             labels.append(Label(p, "ok", score, "pix2pix", "translate" if do_translate else "keep", why, support, mean,
                                 chance))
+            masks.append(obj)
     if fallback == "ranked" or (fallback == "geometric" and not labels):
         obj = mask if mask is not None else object_mask(image)
         shape = object_shape(obj)
@@ -347,16 +358,22 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
             p = geometric_grasp(shape, h=h_img or 20.0)  # the baseline: opening = the minor extent + clearance
             chance = float(ranker.score(p[None], obj, shape)[0]) if fallback == "ranked" else np.nan
             labels.append(Label(p, "ok", 0.0, "geometric", "translate", "fallback", 0, p, chance))
+            masks.append(obj)
     if ranker is not None:
         order = rank_order([lab.rank_score for lab in labels], [lab.support for lab in labels],
                            [lab.source == "pix2pix" for lab in labels], support_weight)
-        labels = [labels[i] for i in order[:max_labels]]
+        labels, masks = [labels[i] for i in order[:max_labels]], [masks[i] for i in order[:max_labels]]
+    if seat:  # after the order: the ranker and the votes judged the rectangles as drawn
+        for k, (lab, obj) in enumerate(zip(labels, masks)):
+            if lab.source == "pix2pix":
+                p, shift = seat_on_object(lab.params, obj)
+                labels[k] = replace(lab, params=p[0], seat_shift=float(shift[0]))
     return labels + rejected
 
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
-             span_limit: bool = True, overlays: bool = False,
+             span_limit: bool = True, seat: bool = True, overlays: bool = False,
              shard: tuple[int, int] = (0, 1), fallback: str | None = "auto", device: str = "auto",
              batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
              progress: bool = True) -> dict:
@@ -412,6 +429,10 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
         training openings (``TrainConfig.opening_p95``) where the generator put
         its label. False, or a model trained before 2026-12-18 (the bundled
         one): every regular object moves to its centroid.
+    seat : bool
+        Move a label drawn with its centre off its object along its opening
+        onto it (:func:`~.routing.seat_on_object`); the label's ``seat_shift``
+        column says how far, px.
     fallback : {'auto', None, 'geometric', 'ranked'}
         See :func:`label_image`; ``ranked`` needs the model's ranker. ``auto``
         (the default): ``ranked`` where the labels are ordered by the model's
@@ -477,7 +498,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
                                  median_h=cfg.median_h and cfg.median_h * to_first,
                                  median_w=cfg.median_w and cfg.median_w * to_first, fallback=fallback, ranker=ranker,
                                  support_weight=support_weight,
-                                 max_opening=cfg.opening_p95 * to_first if span_limit and cfg.opening_p95 else None)
+                                 max_opening=cfg.opening_p95 * to_first if span_limit and cfg.opening_p95 else None,
+                                 seat=seat)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()
@@ -535,7 +557,8 @@ def _write_image_result(out: Path, root: Path, f: Path, cornell_id: str, image, 
         entry = write_cornell_entry(out, cornell_id, replace(source, positives=corners), depth_dir)
     extra = {"source_image": rel, "source_image_id": source.image_id, "depth": entry.depth}
     rows = [_rows(entry.image, cornell_id, lab.params, lab.status, lab.score, lab.source, lab.route, k,
-                  {"route_reason": lab.route_reason, "support": lab.support, "rank_score": lab.rank_score, **extra})
+                  {"route_reason": lab.route_reason, "support": lab.support, "rank_score": lab.rank_score,
+                   "seat_shift": lab.seat_shift, **extra})
             for k, lab in enumerate(labels)]
     if overlays:
         from ..datasets.drawing import RectangleStyle, draw_rectangles
