@@ -255,8 +255,8 @@ RECIPES = {
        _no_validation(seed, members=3, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True,
                                                      seat=True))
        for seed, sets in _SEED_SETS},
-    "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 span limit seat": _no_validation(
-        0, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True, seat=True)),
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat": _no_validation(
+        k, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True, seat=True)) for k in range(12)},
     # The bundled model's recipe as it ships: no span limit (its opening_p95 is 0), the seat on.
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat": _no_validation(
         0, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, seat=True)),
