@@ -104,9 +104,9 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
                                    for run in runs)),
     }
     # No span limit (annotate --span-limit): on synthetic scenes, whose grasps open wider than the real labels
-    # (median 94 px against 37), the real labels' widest openings cost Pix2Pix alone 12 points (70.0 -> 58.3 %),
-    # and on the real-photo benchmark this recipe's seed 0 gains nothing from it (Pix2Pix alone 76.7 % either way,
-    # 83.4 against 83.5 % with the baseline ranked in; measured on 2026-12-18).
+    # (median 94 px against 37), the real labels' widest openings cost Pix2Pix alone 12 points (70.0 -> 58.3 %,
+    # with the seat or without), while on the real-photo benchmark this recipe's seed 0 with the seat scores 85.1
+    # against 85.2 % with the baseline ranked in (81.8 against 78.5 % alone; measured on 2026-12-18).
     return export_generator(work / "real" / "latest.pt", out, provenance=provenance, config={"opening_p95": 0.0})
 
 

@@ -122,10 +122,12 @@ def merge(parts, dst):
 def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out, sheet, sheet_limit, problems):
     """Score predictions PRED against ground truth GT with the rectangle metric."""
     from .datasets.convert import evaluate as evaluate_
-    from .datasets.convert import evaluation_sheet
+    from .datasets.convert import evaluation_sheet, read_rectangle_table
     from .datasets.images import write_rgb
     from .datasets.tables import write_table
 
+    # Read once: the sheet draws the same tables the metric scores.
+    pred, gt = read_rectangle_table(pred, problems, require_images=False), read_rectangle_table(gt, problems)
     result, breakdown = evaluate_(pred, gt, top_k=top_k, iou_threshold=iou_threshold,
                                   angle_threshold=angle_threshold, problems=problems)
     review = breakdown.pop("review", None)
@@ -158,7 +160,7 @@ def evaluate(pred, gt, top_k, iou_threshold, angle_threshold, as_json, out, shee
     if out:
         click.echo(f"wrote per-image results -> {out}", err=as_json)
     if sheet:
-        write_rgb(sheet, evaluation_sheet(pred, gt, result, top_k=top_k, limit=sheet_limit, problems=Problems(echo=None)))
+        write_rgb(sheet, evaluation_sheet(pred, gt, result, top_k=top_k, limit=sheet_limit, problems=problems))
         shown = min(sheet_limit, result.images)
         click.echo(f"wrote a sheet of {shown} images ({min(shown, result.images - result.n_correct)} wrong) -> {sheet}",
                    err=as_json)

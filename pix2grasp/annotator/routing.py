@@ -138,21 +138,21 @@ def seat_on_object(params, mask: np.ndarray, reach: float = 1.0) -> tuple[np.nda
     ([43.5, 15.0], [13.5, 0.0])
     """
     p = np.array(params, dtype=np.float64).reshape(-1, 5)
-    rows, cols = mask.shape
+    height, width = mask.shape
     t = np.linspace(-1.0, 1.0, 2 * int(np.ceil(reach * max(p[:, W].max(initial=0.0), 1.0))) + 1)  # unit steps at most
     along = t[None, :] * reach * p[:, W, None]  # (N, T) px from the centre
     xs = p[:, 0, None] + along * np.cos(p[:, THETA, None])
     ys = p[:, 1, None] + along * np.sin(p[:, THETA, None])
-    inside = (xs >= 0) & (xs < cols) & (ys >= 0) & (ys < rows)
-    on = inside & mask[np.clip(ys, 0, rows - 1).astype(int), np.clip(xs, 0, cols - 1).astype(int)]
+    inside = (xs >= 0) & (xs < width) & (ys >= 0) & (ys < height)
+    on = inside & mask[np.clip(ys, 0, height - 1).astype(int), np.clip(xs, 0, width - 1).astype(int)]
     centre = len(t) // 2
     move = ~on[:, centre] & on.any(axis=1)
     index = np.arange(len(t))
     nearest = np.argmin(np.where(on, np.abs(index - centre), len(t)), axis=1)  # the on-sample nearest the centre
     start = np.where(~on & (index < nearest[:, None]), index, -1).max(axis=1) + 1
     end = np.where(~on & (index > nearest[:, None]), index, len(t)).min(axis=1) - 1
-    rows_ = np.arange(len(p))
-    middle = (along[rows_, start] + along[rows_, end]) / 2
+    each = np.arange(len(p))
+    middle = (along[each, start] + along[each, end]) / 2
     shift = np.where(move, middle, 0.0)
     seated = p.copy()
     seated[:, 0] += shift * np.cos(p[:, THETA])
