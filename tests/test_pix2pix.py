@@ -368,6 +368,7 @@ def test_make_model_learns_from_every_real_image_seeded_and_says_so(tiny_scenes,
     # No validation split: the ranker, fitted on the training images, saw every image of the folder.
     assert state["ranker"]["images"] == len(list_images(tiny_scenes)) and "every one learned from" in p["data"]
     assert not (tmp_path / "a" / "scenes").exists()  # no synthetic stage unless pretrain_steps asks for one
+    assert p["trained_on"].startswith(f"torch {torch.__version__}, ") and p["trained_on"].endswith(" threads")
     assert make("b")["provenance"]["weights_sha256"] == p["weights_sha256"]  # seeded: the same weights again
 
 

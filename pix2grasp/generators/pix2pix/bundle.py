@@ -16,6 +16,7 @@ the discriminator new).
 from __future__ import annotations
 
 import hashlib
+import platform
 from pathlib import Path
 
 import torch
@@ -23,7 +24,7 @@ import torch
 from ...datasets.problems import InputError
 from .training import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, load_checkpoint, save_checkpoint
 
-__all__ = ["BUNDLED_MODEL", "bundled_model", "export_generator", "weights_digest"]
+__all__ = ["BUNDLED_MODEL", "bundled_model", "compute_platform", "export_generator", "weights_digest"]
 
 BUNDLED_MODEL = Path(__file__).with_name("bundled") / "cornell-region.pt"
 
@@ -51,6 +52,26 @@ def weights_digest(generator: dict) -> str:
         h.update(f"{name}:{t.dtype}:{tuple(t.shape)};".encode())
         h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes() if t.numel() else b"")
     return h.hexdigest()
+
+
+def compute_platform() -> str:
+    """What this process computes with: the torch build, the processor's vector instructions, the threads.
+
+    A seeded training gives the same weights again on the same platform. On another
+    processor the kernels round differently (another vector width, another order of
+    summation), and a GAN's training follows those last bits to other weights.
+
+    Returns
+    -------
+    platform : str
+
+    Examples
+    --------
+    >>> compute_platform()  # doctest: +SKIP
+    'torch 2.13.0+cpu, x86_64 AVX2, 2 threads'
+    """
+    return (f"torch {torch.__version__}, {platform.machine()} {torch.backends.cpu.get_cpu_capability()}, "
+            f"{torch.get_num_threads()} threads")
 
 
 def export_generator(checkpoint, out, *, provenance: dict, config: dict | None = None) -> Path:
