@@ -471,7 +471,9 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         model, latest = [refit / "checkpoints" / f"step_{int(best['step']):07d}.pt"], [refit / "latest.pt"]
         seconds += _train_seconds(refit)
     row = {"recipe": name, "fold": fold, "images": len(held_rows), "run": " ".join(map(str, runs)),
-           "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"])}
+           "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"]),
+           # a seed trains to the same weights only on the same platform; None: trained before it was recorded
+           "platform": load_checkpoint(Path(runs[0]) / "latest.pt").get("platform")}
     # One crop of the training side, the ranker alone, no span limit and no seat unless a recipe names them: every
     # row measured before annotate's defaults became two crops, the votes beside the ranker (2026-12-17), the span
     # limit and the seat on the object (2026-12-18) was scored so.

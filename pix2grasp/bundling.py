@@ -58,7 +58,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     """
     from .annotator.scoring import grasp_scores
     from .datasets.images import list_images
-    from .generators.pix2pix.bundle import BUNDLED_MODEL, compute_platform, export_generator
+    from .generators.pix2pix.bundle import BUNDLED_MODEL, export_generator
     from .generators.pix2pix.config import PAIRS_FIELDS, TrainConfig
     from .generators.pix2pix.pairs import make_pairs
     from .generators.pix2pix.training import load_checkpoint, train
@@ -100,7 +100,6 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
         "recipe": f"train {recipe_fields}; pairs: object crops of {r['crop_size']} px at {r['size']} px, "
                   "no validation split",
         "command": "make model",
-        "trained_on": compute_platform(),  # the same seed gives the same weights only on the same platform
         "train_seconds": round(sum(float(load_checkpoint(run / "latest.pt")["metrics"].get("seconds", 0))
                                    for run in runs)),
     }

@@ -365,6 +365,8 @@ def info(checkpoint, as_json):
             click.echo(f"the run's best step: {s['best']['step']}")
         click.echo(f"ranker: fitted on {s['ranker']} training images" if s["ranker"] else
                    "ranker: none (labels ordered by votes)")
+        if s["platform"]:
+            click.echo(f"trained on: {s['platform']} (the seed repeats these weights on this platform only)")
         for k, v in (s["provenance"] or {}).items():
             click.echo(f"{k}: {v}")
 

@@ -113,6 +113,7 @@ def test_info_says_what_a_checkpoint_is(pipeline):
     s = json.loads(_ok(["info", best, "--json"]).splitlines()[0])
     assert s["config"]["lambda_l1"] == 1000.0 and s["parameters"] > 0 and s["config"]["seed"] == 1
     assert f"widest openings {s['config']['opening_p95']:.1f} px (the span limit)" in out
+    assert f"trained on: {s['platform']} (the seed repeats these weights on this platform only)" in out
     # The run folder of an ensemble: each member in turn.
     out = _ok(["info", pipeline / "run"])
     assert out.count("sha256 ") == 3 and all(f"seed {k}\n" in out for k in range(3))

@@ -330,7 +330,7 @@ def test_export_keeps_the_generator_in_fp16_with_its_provenance_and_ranker(tiny_
     from pix2grasp.generators.pix2pix.bundle import export_generator, weights_digest
     from pix2grasp.generators.pix2pix.inference import Pix2PixModel
     from pix2grasp.generators.pix2pix.pairs import PairData
-    from pix2grasp.generators.pix2pix.training import checkpoint_info
+    from pix2grasp.generators.pix2pix.training import checkpoint_info, compute_platform
 
     train(tiny_pairs, tmp_path / "a", _cfg(rank="learned"), device="cpu", progress=False)
     # The run fitted its ranker on every training image (not the validation ones) and each checkpoint carries it.
@@ -344,6 +344,8 @@ def test_export_keeps_the_generator_in_fp16_with_its_provenance_and_ranker(tiny_
     p = checkpoint_info(slim)["provenance"]
     assert p["data"] == "8 scenes" and p["step"] == 6 and p["package_version"]
     assert p["weights_sha256"] == weights_digest(state["generator"])
+    # The platform the run's steps were computed on goes with the weights: a seed repeats them only there.
+    assert p["trained_on"] == checkpoint_info(tmp_path / "a" / "latest.pt")["platform"] == compute_platform()
     full, half = Pix2PixModel(tmp_path / "a" / "latest.pt", "cpu"), Pix2PixModel(slim, "cpu")
     x = torch.rand(1, 3, 64, 64) * 2 - 1
     with torch.no_grad():
@@ -368,7 +370,6 @@ def test_make_model_learns_from_every_real_image_seeded_and_says_so(tiny_scenes,
     # No validation split: the ranker, fitted on the training images, saw every image of the folder.
     assert state["ranker"]["images"] == len(list_images(tiny_scenes)) and "every one learned from" in p["data"]
     assert not (tmp_path / "a" / "scenes").exists()  # no synthetic stage unless pretrain_steps asks for one
-    assert p["trained_on"].startswith(f"torch {torch.__version__}, ") and p["trained_on"].endswith(" threads")
     assert make("b")["provenance"]["weights_sha256"] == p["weights_sha256"]  # seeded: the same weights again
 
 

@@ -16,7 +16,6 @@ the discriminator new).
 from __future__ import annotations
 
 import hashlib
-import platform
 from pathlib import Path
 
 import torch
@@ -24,7 +23,7 @@ import torch
 from ...datasets.problems import InputError
 from .training import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, load_checkpoint, save_checkpoint
 
-__all__ = ["BUNDLED_MODEL", "bundled_model", "compute_platform", "export_generator", "weights_digest"]
+__all__ = ["BUNDLED_MODEL", "bundled_model", "export_generator", "weights_digest"]
 
 BUNDLED_MODEL = Path(__file__).with_name("bundled") / "cornell-region.pt"
 
@@ -54,26 +53,6 @@ def weights_digest(generator: dict) -> str:
     return h.hexdigest()
 
 
-def compute_platform() -> str:
-    """What this process computes with: the torch build, the processor's vector instructions, the threads.
-
-    A seeded training gives the same weights again on the same platform. On another
-    processor the kernels round differently (another vector width, another order of
-    summation), and a GAN's training follows those last bits to other weights.
-
-    Returns
-    -------
-    platform : str
-
-    Examples
-    --------
-    >>> compute_platform()  # doctest: +SKIP
-    'torch 2.13.0+cpu, x86_64 AVX2, 2 threads'
-    """
-    return (f"torch {torch.__version__}, {platform.machine()} {torch.backends.cpu.get_cpu_capability()}, "
-            f"{torch.get_num_threads()} threads")
-
-
 def export_generator(checkpoint, out, *, provenance: dict, config: dict | None = None) -> Path:
     """Write a checkpoint's generator alone, in fp16, with its provenance.
 
@@ -85,8 +64,9 @@ def export_generator(checkpoint, out, *, provenance: dict, config: dict | None =
         The slim file to write.
     provenance : dict
         JSON-able facts about the model: data, steps, recipe, command. The
-        package version, the source checkpoint's step and ``weights_sha256``
-        are added.
+        package version, the source checkpoint's step, the platform it was
+        trained on (``trained_on``, where the checkpoint records it) and
+        ``weights_sha256`` are added.
     config : dict, optional
         Fields of the checkpoint's ``TrainConfig`` to store otherwise.
 
@@ -103,6 +83,7 @@ def export_generator(checkpoint, out, *, provenance: dict, config: dict | None =
             "config": {**state["config"], "init": "", **(config or {})}, "generator": generator,
             "metrics": state.get("metrics", {}), "ranker": state.get("ranker"),
             "provenance": {**provenance, "package_version": __version__, "step": int(state["step"]),
+                           **({"trained_on": state["platform"]} if "platform" in state else {}),
                            "weights_sha256": weights_digest(generator)}}
     return save_checkpoint(out, slim)
 

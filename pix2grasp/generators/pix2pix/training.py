@@ -29,6 +29,7 @@ from __future__ import annotations
 import copy
 import json
 import os
+import platform
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -82,6 +83,27 @@ def _lr_lambda(cfg: TrainConfig):
         return max(0.0, 1.0 - (step - start) / max(1, cfg.steps - start))
 
     return f
+
+
+def compute_platform() -> str:
+    """What this process computes with: the torch build, the processor's vector instructions, the threads.
+
+    A seeded run trains to the same weights again on the same platform. On another
+    processor the kernels round differently (another vector width, another order of
+    summation), and a GAN's training follows those last bits to other weights, so
+    every checkpoint records the platform of its steps (``platform``).
+
+    Returns
+    -------
+    platform : str
+
+    Examples
+    --------
+    >>> compute_platform()  # doctest: +SKIP
+    'torch 2.13.0+cpu, x86_64 AVX2, 2 threads'
+    """
+    return (f"torch {torch.__version__}, {platform.machine()} {torch.backends.cpu.get_cpu_capability()}, "
+            f"{torch.get_num_threads()} threads")
 
 
 def save_checkpoint(path, state: dict) -> Path:
@@ -156,8 +178,9 @@ def checkpoint_info(path) -> dict:
         ``path``, ``sha256`` (of the file), ``megabytes``, ``step``, ``parameters`` (generator),
         ``config`` (the run's :class:`TrainConfig` as a dict: recipe, size, crop, style, medians,
         ``init``), ``metrics`` (its validation at that step), ``best`` (the run's best step),
-        ``ranker`` (the images it was fitted on, 0 for none) and ``provenance`` (an exported
-        generator's data, steps, recipe and package version; else None).
+        ``ranker`` (the images it was fitted on, 0 for none), ``platform`` (what its steps were
+        computed on, :func:`compute_platform`; None in checkpoints from before 2026-12-18) and
+        ``provenance`` (an exported generator's data, steps, recipe and package version; else None).
 
     Examples
     --------
@@ -173,7 +196,7 @@ def checkpoint_info(path) -> dict:
     return {"path": str(path), "sha256": digest, "megabytes": path.stat().st_size / 1e6, "step": int(state["step"]),
             "parameters": n_params, "config": state["config"], "metrics": state.get("metrics", {}),
             "best": state.get("best"), "ranker": int((state.get("ranker") or {}).get("images", 0)),
-            "provenance": state.get("provenance")}
+            "platform": state.get("platform"), "provenance": state.get("provenance")}
 
 
 def build_models(cfg: TrainConfig, device):
@@ -470,7 +493,7 @@ class _Checkpointer:
         key = metrics.get("accuracy", -metrics["val_l1"])
         state = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": step, "config": asdict(self.cfg),
                  **m.state(), "torch_rng": torch.get_rng_state(), "metrics": metrics, "best": self.best,
-                 "ranker": self.ranker.to_dict() if self.ranker else None}
+                 "ranker": self.ranker.to_dict() if self.ranker else None, "platform": compute_platform()}
         # Without validation pairs (val_l1 NaN) no step is better than another: best.pt is the latest weights.
         if self.best is None or key > self.best["key"] or not np.isfinite(key):
             self.best = {"key": float(key), "step": step}
