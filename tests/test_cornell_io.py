@@ -60,6 +60,18 @@ def test_writer_round_trips_exactly(tmp_path):
     np.testing.assert_array_equal(read_cornell_rectangles(tmp_path / "pcd0001cpos.txt"), c)
 
 
+def test_image_writes_keep_every_pixel(tmp_path):
+    from pix2grasp.datasets.images import read_rgb, write_rgb
+
+    # Scenes and pairs are written at PNG's fastest level: still every pixel, and an atomic write.
+    img = np.random.default_rng(0).integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    write_rgb(tmp_path / "a.png", img)
+    np.testing.assert_array_equal(read_rgb(tmp_path / "a.png"), img)
+    assert Image.open(tmp_path / "a.png").format == "PNG" and sorted(p.name for p in tmp_path.iterdir()) == ["a.png"]
+    write_rgb(tmp_path / "a.jpg", img)
+    assert Image.open(tmp_path / "a.jpg").format == "JPEG"
+
+
 def _count_rectangles(path: Path) -> int:
     lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
     return sum(1 for k in range(0, len(lines), 4) if "nan" not in " ".join(lines[k:k + 4]).lower())

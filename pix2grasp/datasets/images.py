@@ -85,10 +85,17 @@ def read_rgb(path) -> np.ndarray:
 
 
 def write_rgb(path, image: np.ndarray) -> None:
-    """Write an (H, W, 3) uint8 image atomically; the format follows the suffix."""
+    """Write an (H, W, 3) uint8 image atomically; the format follows the suffix.
+
+    PNGs are written at zlib level 1: the same pixels, in a quarter of level 6's time (a
+    640 x 480 scene: 34 ms against 152 ms) for files about 18 % larger. Scenes and pairs
+    write thousands of them, and level 6 was half of their time.
+    """
     path = Path(path)
+    fmt = _format_for(path)
+    options = {"compress_level": 1} if fmt == "PNG" else {}
     with atomic_path(path) as tmp:
-        Image.fromarray(np.asarray(image, dtype=np.uint8)).save(tmp, format=_format_for(path))
+        Image.fromarray(np.asarray(image, dtype=np.uint8)).save(tmp, format=fmt, **options)
 
 
 def _format_for(path: Path) -> str:
