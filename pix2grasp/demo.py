@@ -25,7 +25,7 @@ class DemoConfig:
     """Sizes of a demo run. ``quick()`` is the small one."""
 
     scenes: int = 400
-    steps: int = 2500
+    steps: int = 2000
     save_every: int = 500
     size: int = 128
     crop_size: int = 160
