@@ -21,7 +21,6 @@ Cameras:
 from __future__ import annotations
 
 import json
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +29,7 @@ import numpy as np
 
 from ...datasets.cameras import CAMERAS, LABEL_LEVEL, WORKSPACE, CameraSetup, camera_setup
 from ...datasets.cornell import GraspSample, write_cornell_sample, write_object_ids
-from ...datasets.files import write_text_atomic
+from ...datasets.files import atomic_path, write_text_atomic
 from ...datasets.images import read_rgb, write_depth, write_rgb
 from ...datasets.tables import part_path, samples_to_table, take_shard, write_table
 from ...datasets.trees import cornell_image_path
@@ -316,10 +315,7 @@ def _table_textures(seed: int, n: int = 6, size: int = 256) -> list[str]:
             base /= base.std() + 1e-9
             fine = cv2.GaussianBlur(rng.normal(0, 1, (size, size)), (0, 0), 1.0)
             tex = 238 + 5 * base + 2 * fine / (fine.std() + 1e-9)
-            img = np.clip(np.repeat(tex[..., None], 3, axis=2), 0, 255).astype(np.uint8)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp.png")
-            cv2.imwrite(str(tmp), img)
-            os.replace(tmp, path)
+            write_rgb(path, np.clip(np.repeat(tex[..., None], 3, axis=2), 0, 255).astype(np.uint8))
         paths.append(str(path))
     return paths
 
@@ -343,9 +339,8 @@ def _write_sample(out: Path, index: int, sample: dict, redraws: int, seed: int) 
     write_depth(out / folder / f"{image_id}d.tiff", sample["depth"])
     mask_path = out / folder / f"{image_id}mask.png"
     ok, buf = cv2.imencode(".png", sample["mask"].astype(np.uint8) * 255)
-    tmp = mask_path.with_suffix(".tmp.png")
-    tmp.write_bytes(buf.tobytes())
-    os.replace(tmp, mask_path)
+    with atomic_path(mask_path) as tmp:
+        tmp.write_bytes(buf.tobytes())
     write_cornell_sample(out, image_rel, sample["positives"], sample["negatives"])
     record = dict(sample["record"])
     record.update({"index": index, "image_id": image_id, "image": image_rel, "object_id": f"obj{seed}_{index:06d}",
