@@ -260,6 +260,16 @@ RECIPES = {
     # The bundled model's recipe as it ships: no span limit (its opening_p95 is 0), the seat on.
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat": _no_validation(
         0, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, seat=True)),
+    # BatchNorm's statistics recomputed for the saved weights (train --bn-batches 100, its default since 2026-12-20):
+    # the same training, other statistics in every checkpoint it hands on.
+    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
+       "batchnorm": _no_validation(seed, members=3, bn_batches=100, annotate=dict(
+           scales=(0.8, 1.0), support_weight=1.0, span_limit=True, seat=True)) for seed, sets in _SEED_SETS},
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm":
+       _no_validation(k, bn_batches=100, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True,
+                                                       seat=True)) for k in range(12)},
+    "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat batchnorm": _no_validation(
+        0, bn_batches=100, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, seat=True)),
     # The four seed sets' twelve runs voting together, annotated as the README's recipe is: does a larger vote
     # steady the worst fold? Twelve runs of 1,000 steps train in about 21 minutes a fold on 2 cores.
     "region sizes-as-drawn 12 seeds 1000 steps no validation scales 0.8,1 support 1 span limit": _no_validation(
@@ -275,9 +285,10 @@ RECIPES = {
     "region sizes-as-drawn samples4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(samples=4)),
 }
 #: Train options added after runs were cached, each at its value that trains as those runs did.
-_LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0}
-#: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps.
-BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1)
+_LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0}
+#: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps, BatchNorm's
+#: moving-average statistics (as every row before the ``batchnorm`` ones was trained).
+BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1, bn_batches=0)
 
 
 def read_objects(path=OBJECTS) -> list[dict]:
@@ -557,9 +568,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, required=True, help="The Cornell sample (pcd0100-pcd0159).")
     ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--recipes", nargs="*", default=["region sizes-as-drawn 3 seeds 1000 steps no validation"],
+    ap.add_argument("--recipes", nargs="*",
+                    default=["region sizes-as-drawn 3 seeds 1000 steps no validation scales 0.8,1 support 1 span "
+                             "limit seat batchnorm"],
                     choices=list(RECIPES), help="Default: the README's real-data recipe (train's defaults, three "
-                                                "members of 1,000 steps, on pairs without validation).")
+                                                "members of 1,000 steps, on pairs without validation), labelled "
+                                                "with annotate's defaults.")
     ap.add_argument("--steps", type=int, help="Override the training steps of every recipe.")
     ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
     ap.add_argument("--rescore", action="store_true",

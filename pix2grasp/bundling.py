@@ -1,7 +1,8 @@
 """``make model``: the generator bundled with the package, made by one seeded recipe.
 
 The recipe (:data:`BUNDLE_RECIPE`) is ``train``'s default recipe with one
-member, not three (the file stays under 10 MB), on the pairs of a real Cornell
+member, not three (the file stays under 10 MB), and BatchNorm's moving-average
+statistics (``bn_batches`` 0, as the shipped file was made), on the pairs of a real Cornell
 folder without a validation split: every image is learned from, and the final
 weights are exported in fp16 with their provenance
 (:func:`~pix2grasp.generators.pix2pix.bundle.export_generator`). Like every
@@ -68,7 +69,10 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     work, out = Path(work), Path(out or BUNDLED_MODEL)
     t0 = time.perf_counter()
     pairs_kw = dict(size=r["size"], crop="object", crop_size=r["crop_size"], seed=0, progress=progress)
-    cfg = TrainConfig(seed=seed, members=1)  # the bundled model is one generator: three would pass 10 MB
+    # One generator: three would pass 10 MB. BatchNorm's moving-average statistics, as the shipped file was made:
+    # recomputing them (train's default since 2026-12-20) cost this recipe's seed 0 3 to 5 points on the real-photo
+    # benchmark (78.4 % alone against 75.4 and 73.6 % with two draws of the batches) where it gained ensembles 3.
+    cfg = TrainConfig(seed=seed, members=1, bn_batches=0)
     tuned, runs = replace(cfg, steps=r["steps"]), []
     data = f"{len(list_images(real))} real Cornell images ({Path(real).resolve().name}), every one learned from"
     if r["pretrain_steps"]:

@@ -273,6 +273,7 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("refine", type=click.Choice(REFINES))
 @_config_option("rank", type=click.Choice(RANKS))
 @_config_option("ema")
+@_config_option("bn_batches", type=click.IntRange(0, None))
 @_config_option("amp", "--amp/--no-amp")
 @_config_option("seed")
 @_config_option("members")

@@ -145,9 +145,11 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
                                               test_fraction=0.15, seed=cfg.seed, problems=quiet,
                                               progress=progress))
     if checkpoint is None:
-        # One run, not train's three members: the demo is timed to finish within 10 minutes on 2 cores.
+        # One run, not train's three members: the demo is timed to finish within 10 minutes on 2 cores. BatchNorm's
+        # moving-average statistics (bn_batches 0): the demo's figures in the README were measured with them.
         tcfg = TrainConfig(steps=cfg.steps, save_every=cfg.save_every, patch=70, ngf=cfg.ngf, ndf=cfg.ndf,
-                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed, refine="fixed", members=1)
+                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed, refine="fixed", members=1,
+                           bn_batches=0)
         stage("train", lambda: train(out / "pairs", out / "run", tcfg, device="auto", resume=True,
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"

@@ -1,6 +1,7 @@
 """Every command through click, as a user types it; every option says what it does."""
 
 import json
+import re
 
 import click
 import pyarrow.parquet as pq
@@ -24,7 +25,6 @@ def test_every_option_has_help():
 
 
 def test_the_readme_names_the_default_recipe():
-    import re
     from dataclasses import fields
     from pathlib import Path
 
@@ -92,7 +92,8 @@ def test_annotate_calibrate_and_check_commands(pipeline, tmp_path):
     assert "R_T_C from 12 pairs" in out and "against the true camera pose" in out
     out = _ok(["check", tmp_path / "ann" / "annotations.parquet", tmp_path / "check", "--calibration",
                tmp_path / "calib.json"])
-    assert "4 labels on 4 images" in out and (tmp_path / "check" / "report.html").is_file()
+    checked = re.search(r"(\d+) labels on 4 images", out)  # a tiny model's labels: at least the fallback's, 1 an image
+    assert checked and int(checked.group(1)) >= 4 and (tmp_path / "check" / "report.html").is_file()
 
 
 def test_training_without_validation_pairs_says_best_is_the_final_weights(pipeline, tmp_path):

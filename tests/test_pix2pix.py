@@ -256,6 +256,39 @@ def test_the_moving_average_of_the_generator_is_what_checkpoints_hand_on(tiny_pa
             assert torch.equal(w, b[key][name]), (key, name)
 
 
+def test_batchnorm_statistics_are_recomputed_for_the_saved_weights(tiny_pairs, tmp_path):
+    from pix2grasp.generators.pix2pix.training import build_models, recompute_batchnorm
+
+    plain = train(tiny_pairs, tmp_path / "a", _cfg(bn_batches=0), device="cpu", progress=False)
+    fresh = train(tiny_pairs, tmp_path / "b", _cfg(bn_batches=3), device="cpu", progress=False)
+    a, b = load_checkpoint(tmp_path / "a" / "latest.pt"), load_checkpoint(tmp_path / "b" / "latest.pt")
+    # Training is untouched: the same losses and weights; only the statistics handed on differ.
+    assert all(plain[k] == fresh[k] for k in ("loss_d", "loss_g_gan", "loss_l1"))
+    stats = [k for k in a["generator"] if k.endswith(("running_mean", "running_var"))]
+    assert stats and all(torch.equal(a["generator"][k], b["generator"][k]) for k in a["generator"] if k not in stats
+                         and not k.endswith("num_batches_tracked"))
+    assert any(not torch.equal(a["generator"][k], b["generator"][k]) for k in stats)
+    # The statistics are the plain mean of the batches' own: the mean of their means, of their variances.
+    cfg = TrainConfig.from_dict(b["config"])
+    G, _ = build_models(cfg, "cpu")
+    G.load_state_dict(a["generator"])
+    norm = next(m for m in G.modules() if isinstance(m, torch.nn.BatchNorm2d))
+    seen = []
+    norm.register_forward_hook(lambda m, x, y: seen.append(x[0].detach().clone()))
+    before, rng = {k: v.clone() for k, v in G.state_dict().items()}, torch.get_rng_state()
+    data = PairData(tiny_pairs, "train")
+    saved = recompute_batchnorm(G, data, cfg, RectangleStyle.from_dict(cfg.style), "cpu", 6)
+    assert len(seen) == 3 and not saved.training
+    twin = next(m for m in saved.modules() if isinstance(m, torch.nn.BatchNorm2d))
+    assert torch.allclose(twin.running_mean, torch.stack([x.mean((0, 2, 3)) for x in seen]).mean(0), atol=1e-6)
+    assert torch.allclose(twin.running_var, torch.stack([x.var((0, 2, 3)) for x in seen]).mean(0), atol=1e-6)
+    assert twin.momentum == norm.momentum == 0.1
+    assert all(torch.equal(v, before[k]) for k, v in G.state_dict().items())  # G itself is left as it was
+    assert torch.equal(torch.get_rng_state(), rng)  # and so is the training's random stream
+    # train's checkpoint holds what the function gives for the final step: seeded, the same twice.
+    assert all(torch.equal(v, b["generator"][k]) for k, v in saved.state_dict().items())
+
+
 def test_init_takes_the_weights_and_starts_a_new_schedule(tiny_pairs, tmp_path):
     from pix2grasp.generators.pix2pix.training import _Models
 

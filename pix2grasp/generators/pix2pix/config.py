@@ -10,13 +10,14 @@ rectangles' sizes as the generator draws them (``refine='none'``), and the
 views' five best-supported rectangles ordered by a ranker learned from the
 training labels (``rank='learned'``, :mod:`pix2grasp.datasets.ranking`);
 three such runs with consecutive seeds whose outputs vote together
-(``members=3``, :meth:`TrainConfig.member_configs`).
+(``members=3``, :meth:`TrainConfig.member_configs`), each checkpoint with
+BatchNorm statistics recomputed for its own weights (``bn_batches=100``).
 ``TrainConfig.paper()`` is the paper's exact recipe (``train --paper``): the
 U-Net's own image output, RGB input, plain L1 x 100 against one target,
 sizes fixed to the training medians, the best-supported rectangle first
 (:data:`PAPER`, the fields an explicit flag must not contradict), at the
-paper's scale (:data:`PAPER_SCALE`: ngf 64, batch 1, 100K steps, one run, which
-explicit flags may change). ``HEADS`` are the
+paper's scale (:data:`PAPER_SCALE`: ngf 64, batch 1, 100K steps, one run, BatchNorm's
+moving averages, which explicit flags may change). ``HEADS`` are the
 generator outputs to choose from, ``RANKS`` the orders of a model's labels.
 
 Each field's ``metadata['help']`` is the help text of its ``train`` option.
@@ -48,8 +49,9 @@ PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "moment_wei
 #: jitter enlarges each crop by ``1 + jitter`` before cutting the network's window, so training shows objects as a
 #: crop of ``crop_size / (1 + jitter)`` (0.895 of it by default) would: these two crops bracket that scale.
 SCALES = (0.8, 1.0)
-#: The paper's scale: what ``--paper`` sets unless a flag says otherwise.
-PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1, "members": 1}
+#: The paper's scale and statistics: what ``--paper`` sets unless a flag says otherwise.
+PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1, "members": 1,
+               "bn_batches": 0}
 
 
 def _opt(default, help: str, **kw):
@@ -115,6 +117,11 @@ class TrainConfig:
                                 "best-supported first: the paper's).")
     ema: float = _opt(0.0, "Decay per step of a moving average of the generator's weights (e.g. 0.998: about "
                            "the last 500 steps); validation, best.pt and annotate use the average. 0: off.")
+    bn_batches: int = _opt(100, "At each save, the generator's BatchNorm statistics are recomputed as a plain mean "
+                                "over this many batches of augmented training pairs (dropout on, as in training), "
+                                "so that they belong to the saved weights, not to a moving average of the last "
+                                "few dozen batches; the weights being trained are untouched. 0: keep the "
+                                "moving average (the paper's).")
     seed: int = _opt(0, "Seed of the weights, batches and augmentation.")
     members: int = _opt(3, "Runs trained one after another on the same pairs with seeds seed, seed + 1, ..., each "
                            "into RUN/member_K with its own best.pt; `annotate -m RUN` lets them all vote. "

@@ -373,10 +373,11 @@ class _Models:
             else:
                 avg.copy_(now)  # BatchNorm's batch counter
 
-    def state(self) -> dict:
+    def state(self, saved: nn.Module | None = None) -> dict:
+        """Everything a checkpoint restores; ``saved``: the generator to hand on, if not :attr:`generator`."""
         g, d = self.plain()
         trained = {"generator_train": g.state_dict()} if self.G_ema is not None else {}
-        return {"generator": self.generator.state_dict(), **trained, "discriminator": d.state_dict(),
+        return {"generator": (saved or self.generator).state_dict(), **trained, "discriminator": d.state_dict(),
                 "opt_g": self.opt_g.state_dict(), "opt_d": self.opt_d.state_dict(),
                 "sched_g": self.sched_g.state_dict(), "sched_d": self.sched_d.state_dict(),
                 "scaler": self.scaler.state_dict()}
@@ -484,15 +485,17 @@ class _Checkpointer:
         with atomic_path(self.run / "config.json") as tmp:
             tmp.write_text(json.dumps(asdict(self.cfg), indent=2))
 
-    def save(self, step: int, m: _Models, metrics: dict, sheet: np.ndarray | None = None) -> None:
+    def save(self, step: int, m: _Models, metrics: dict, sheet: np.ndarray | None = None,
+             saved: nn.Module | None = None) -> None:
         """Write this step's checkpoint, ``latest.pt``, the metrics row and the sample sheet;
-        ``best.pt`` when its accuracy (or -L1) is the best so far, every time when there is no validation."""
+        ``best.pt`` when its accuracy (or -L1) is the best so far, every time when there is no validation.
+        ``saved``: the generator the checkpoint hands on (see :meth:`_Models.state`)."""
         if sheet is not None:
             write_rgb(self.run / "samples" / f"step_{step:07d}.png", sheet)
         _append_metrics(self.run / "metrics.parquet", metrics)
         key = metrics.get("accuracy", -metrics["val_l1"])
         state = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": step, "config": asdict(self.cfg),
-                 **m.state(), "torch_rng": torch.get_rng_state(), "metrics": metrics, "best": self.best,
+                 **m.state(saved), "torch_rng": torch.get_rng_state(), "metrics": metrics, "best": self.best,
                  "ranker": self.ranker.to_dict() if self.ranker else None, "platform": compute_platform()}
         # Without validation pairs (val_l1 NaN) no step is better than another: best.pt is the latest weights.
         if self.best is None or key > self.best["key"] or not np.isfinite(key):
@@ -607,15 +610,82 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
         bar.update()
         if step % cfg.save_every == 0 or step == cfg.steps:
             if rank == 0:
-                metrics, sheet = validate(models.generator, val, cfg, dev, score_fn, ranker)
+                saved = recompute_batchnorm(models.generator, data, cfg, style, dev, step) if cfg.bn_batches \
+                    else models.generator
+                metrics, sheet = validate(saved, val, cfg, dev, score_fn, ranker)
                 checkpoints.save(step, models, {**metrics, "step": step, **losses, "seconds": time.perf_counter() - t0},
-                                 sheet)
+                                 sheet, saved)
             if world > 1:
                 torch.distributed.barrier()
     bar.close()
     seconds = time.perf_counter() - t0
     return {"step": step, "seconds": seconds, "seconds_per_step": seconds / max(step - start_step, 1), **losses,
             "best": checkpoints.best, "run": str(run)}
+
+
+#: Third entry of the seed of the batches :func:`recompute_batchnorm` draws: no training rank uses it, so they are
+#: never a training step's batches.
+_BATCHNORM_STREAM = 0xB47C
+
+
+@torch.no_grad()
+def recompute_batchnorm(G: nn.Module, data: PairData, cfg: TrainConfig, style: RectangleStyle, device,
+                        step: int) -> nn.Module:
+    """A copy of ``G`` whose BatchNorm statistics are a plain mean over augmented training batches.
+
+    BatchNorm's running statistics are a moving average (momentum 0.1) over the last
+    few dozen batches of 4, each taken with the weights of its own step: a noisy
+    estimate, and one of weights that are no longer the saved ones. Here they are
+    reset and accumulated with equal weight over ``cfg.bn_batches`` batches of
+    ``cfg.batch_size`` training pairs, augmented as in training (jitter, flip, dropout
+    on), with the weights being saved. ``G`` itself, the torch RNG and the training's
+    batches are untouched, so training goes on as it would have without this.
+
+    Parameters
+    ----------
+    G : nn.Module
+        The generator at this step (its BatchNorm layers are ``nn.BatchNorm2d``).
+    data : PairData
+        The training pairs.
+    cfg : TrainConfig
+        ``bn_batches``, ``batch_size``, ``seed`` and the augmentation fields.
+    style : RectangleStyle
+    device : torch.device
+    step : int
+        The step being saved: with ``cfg.seed``, the seed of the batches drawn.
+
+    Returns
+    -------
+    nn.Module
+        A copy of ``G`` in eval mode; its weights are ``G``'s, its statistics new.
+
+    References
+    ----------
+    Ioffe and Szegedy (2015), BatchNorm's population statistics at inference; Izmailov et al.
+    (2018), the statistics recomputed for weights that no batch was run with.
+
+    Examples
+    --------
+    >>> saved = recompute_batchnorm(G, data, cfg, style, "cpu", 1000)  # doctest: +SKIP
+    """
+    saved = copy.deepcopy(G)
+    norms = [(m, m.momentum) for m in saved.modules() if isinstance(m, nn.BatchNorm2d)]
+    for m, _ in norms:
+        m.reset_running_stats()
+        m.momentum = None  # a cumulative, equally weighted mean
+    rng = np.random.default_rng([cfg.seed, step, _BATCHNORM_STREAM])
+    devices = [device] if torch.device(device).type == "cuda" else []
+    with torch.random.fork_rng(devices=devices):
+        torch.manual_seed(int(rng.integers(2**31)))
+        saved.train()
+        for _ in range(cfg.bn_batches):
+            index = rng.integers(0, len(data), cfg.batch_size)
+            batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, 0, cfg.rotate,
+                               depth_channel=cfg.depth_channel, prior_channel=cfg.prior_channel, zoom=cfg.zoom)
+            saved(to_tensor(batch["a"], device))
+    for m, momentum in norms:
+        m.momentum = momentum
+    return saved.eval()
 
 
 def fit_training_ranker(data: PairData, cfg: TrainConfig) -> GraspRanker:
