@@ -14,6 +14,9 @@ median h and w of the training rectangles) and the RNG states; written to a
 temporary file and renamed, so a half-written checkpoint never exists. With
 ``ema`` on, ``generator`` is the weights' moving average (what validation,
 ``best.pt`` and inference use) and ``generator_train`` the weights being trained.
+With ``bn_batches`` > 0 (the default) each checkpoint's ``generator`` carries BatchNorm
+statistics recomputed for its own weights (:func:`recompute_batchnorm`), which
+validation uses too; the run itself trains exactly as without them.
 With ``rank='learned'`` the run fits a :class:`~pix2grasp.datasets.ranking.GraspRanker`
 on the training pairs' masks and positives before the first step (its own
 seeded RNG, so the generator's training is the same with it or without), and
@@ -53,7 +56,8 @@ from .pairs import PairData
 from .tensors import to_tensor, to_uint8
 from .views import first_views, undo_view_tensor, view_tensor
 
-__all__ = ["train", "load_checkpoint", "save_checkpoint", "run_checkpoints", "resolve_device", "CHECKPOINT_FORMAT"]
+__all__ = ["train", "load_checkpoint", "save_checkpoint", "run_checkpoints", "recompute_batchnorm", "resolve_device",
+           "CHECKPOINT_FORMAT"]
 
 CHECKPOINT_FORMAT = "pix2grasp-pix2pix"
 CHECKPOINT_VERSION = 1
