@@ -72,6 +72,10 @@ OBJECTS = HERE / "cornell_objects.csv"
 _PAIRS = dict(crop_size=200, size=128)
 _MEDIANS = dict(head="region", refine="fixed")
 _PRETRAIN = dict(scenes=400, steps=1500)
+#: annotate's defaults since 2026-12-18 (two crops, the votes beside the ranker, the span limit, the seat), for the
+#: rows that name them all; the bundled model's rows leave the span limit out, as it ships.
+_ANNOTATE_DEFAULTS = dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True, seat=True)
+_BUNDLED_ANNOTATE = {**_ANNOTATE_DEFAULTS, "span_limit": False}
 #: The README recipe's four seed sets: each one's first seed, and what its rows' names add.
 _SEED_SETS = ((0, ""), (3, " seeds 3-5"), (6, " seeds 6-8"), (9, " seeds 9-11"))
 
@@ -252,24 +256,21 @@ RECIPES = {
     # Labels drawn with their centre off the object seated on it along their opening (annotate --seat, its default
     # since 2026-12-18): the same runs as the rows they name, annotated again.
     **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat":
-       _no_validation(seed, members=3, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True,
-                                                     seat=True))
-       for seed, sets in _SEED_SETS},
+       _no_validation(seed, members=3, annotate=_ANNOTATE_DEFAULTS) for seed, sets in _SEED_SETS},
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat": _no_validation(
-        k, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True, seat=True)) for k in range(12)},
+        k, annotate=_ANNOTATE_DEFAULTS) for k in range(12)},
     # The bundled model's recipe as it ships: no span limit (its opening_p95 is 0), the seat on.
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat": _no_validation(
-        0, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, seat=True)),
+        0, annotate=_BUNDLED_ANNOTATE),
     # BatchNorm's statistics recomputed for the saved weights (train --bn-batches 100, its default since 2026-12-20):
     # the same training, other statistics in every checkpoint it hands on.
     **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
-       "batchnorm": _no_validation(seed, members=3, bn_batches=100, annotate=dict(
-           scales=(0.8, 1.0), support_weight=1.0, span_limit=True, seat=True)) for seed, sets in _SEED_SETS},
+       "batchnorm": _no_validation(seed, members=3, bn_batches=100, annotate=_ANNOTATE_DEFAULTS)
+       for seed, sets in _SEED_SETS},
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm":
-       _no_validation(k, bn_batches=100, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True,
-                                                       seat=True)) for k in range(12)},
+       _no_validation(k, bn_batches=100, annotate=_ANNOTATE_DEFAULTS) for k in range(12)},
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat batchnorm": _no_validation(
-        0, bn_batches=100, annotate=dict(scales=(0.8, 1.0), support_weight=1.0, seat=True)),
+        0, bn_batches=100, annotate=_BUNDLED_ANNOTATE),
     # The four seed sets' twelve runs voting together, annotated as the README's recipe is: does a larger vote
     # steady the worst fold? Twelve runs of 1,000 steps train in about 21 minutes a fold on 2 cores.
     "region sizes-as-drawn 12 seeds 1000 steps no validation scales 0.8,1 support 1 span limit": _no_validation(

@@ -381,7 +381,7 @@ class _Models:
         """Everything a checkpoint restores; ``saved``: the generator to hand on, if not :attr:`generator`."""
         g, d = self.plain()
         trained = {"generator_train": g.state_dict()} if self.G_ema is not None else {}
-        return {"generator": (saved or self.generator).state_dict(), **trained, "discriminator": d.state_dict(),
+        return {"generator": (self.generator if saved is None else saved).state_dict(), **trained, "discriminator": d.state_dict(),
                 "opt_g": self.opt_g.state_dict(), "opt_d": self.opt_d.state_dict(),
                 "sched_g": self.sched_g.state_dict(), "sched_d": self.sched_d.state_dict(),
                 "scaler": self.scaler.state_dict()}
@@ -605,9 +605,7 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
     while step < target:
         rng = np.random.default_rng([cfg.seed, step, rank])
         index = rng.integers(0, len(data), cfg.batch_size)
-        batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of, cfg.rotate,
-                           regions=cfg.head == "region", depth_channel=cfg.depth_channel,
-                           prior_channel=cfg.prior_channel, zoom=cfg.zoom)
+        batch = _augmented_batch(data, index, rng, style, cfg)
         losses = _train_step(models, batch, cfg, dev, style)
         step += 1
         bar.set_postfix(d=losses["loss_d"], g=losses["loss_g_gan"], l1=losses["loss_l1"])
@@ -625,6 +623,15 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
     seconds = time.perf_counter() - t0
     return {"step": step, "seconds": seconds, "seconds_per_step": seconds / max(step - start_step, 1), **losses,
             "best": checkpoints.best, "run": str(run)}
+
+
+def _augmented_batch(data: PairData, index, rng: np.random.Generator, style: RectangleStyle, cfg: TrainConfig,
+                     targets: bool = True) -> dict:
+    """A training batch of ``data``, augmented as ``cfg`` says; without ``targets``, only the alternatives and
+    regions the loss alone needs are left out (the inputs are the same draw)."""
+    return data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of if targets else 0,
+                      cfg.rotate, regions=targets and cfg.head == "region", depth_channel=cfg.depth_channel,
+                      prior_channel=cfg.prior_channel, zoom=cfg.zoom)
 
 
 #: Third entry of the seed of the batches :func:`recompute_batchnorm` draws: no training rank uses it, so they are
@@ -684,9 +691,7 @@ def recompute_batchnorm(G: nn.Module, data: PairData, cfg: TrainConfig, style: R
         saved.train()
         for _ in range(cfg.bn_batches):
             index = rng.integers(0, len(data), cfg.batch_size)
-            batch = data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, 0, cfg.rotate,
-                               depth_channel=cfg.depth_channel, prior_channel=cfg.prior_channel, zoom=cfg.zoom)
-            saved(to_tensor(batch["a"], device))
+            saved(to_tensor(_augmented_batch(data, index, rng, style, cfg, targets=False)["a"], device))
     for m, momentum in norms:
         m.momentum = momentum
     return saved.eval()
