@@ -364,8 +364,13 @@ def info(checkpoint, as_json):
                                                                ("accuracy", "baseline_accuracy", "val_l1") if k in m))
         if s["best"]:
             click.echo(f"the run's best step: {s['best']['step']}")
-        click.echo(f"ranker: fitted on {s['ranker']} training images" if s["ranker"] else
-                   "ranker: none (labels ordered by votes)")
+        if s["ranker"]:
+            from .datasets.ranking import FEATURES
+
+            older = "" if s["ranker_features"] == len(FEATURES) else ", fitted before the image-axis ones"
+            click.echo(f"ranker: fitted on {s['ranker']} training images, {s['ranker_features']} features{older}")
+        else:
+            click.echo("ranker: none (labels ordered by votes)")
         if s["platform"]:
             click.echo(f"trained on: {s['platform']} (the seed repeats these weights on this platform only)")
         for k, v in (s["provenance"] or {}).items():

@@ -277,6 +277,7 @@ def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp
     assert state["ranker"]["images"] > 0  # it carries the ranker fitted on its real training images
     info = CliRunner().invoke(main, ["info"])
     assert info.exit_code == 0 and p["weights_sha256"] in info.output and f"data: {p['data']}" in info.output
+    assert f"{len(state['ranker']['weights'])} features" in info.output  # a ranker of fewer features still loads
     images = tmp_path / "images"
     for s in list(CornellDataset(tiny_scenes))[:3]:
         write_rgb(images / f"{s.image_id}r.png", s.read_image())

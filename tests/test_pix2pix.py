@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from pix2grasp.datasets.drawing import RectangleStyle
+from pix2grasp.datasets.ranking import FEATURES
 from pix2grasp.datasets.problems import InputError
 from pix2grasp.generators.pix2pix.networks import count_parameters, define_D, define_G
 from pix2grasp.generators.pix2pix.config import PAIRS_FIELDS, TrainConfig
@@ -384,6 +385,7 @@ def test_export_keeps_the_generator_in_fp16_with_its_provenance_and_ranker(tiny_
     with torch.no_grad():
         assert (full.G(x) - half.G(x)).abs().max() < 0.02  # fp16 weights, fp32 arithmetic
     assert half.ranker == full.ranker is not None and checkpoint_info(slim)["ranker"] == fitted["images"]
+    assert checkpoint_info(slim)["ranker_features"] == len(FEATURES) == len(fitted["features"])
     # A slim file starts a fine-tuning like any checkpoint: the generator taken, the discriminator new.
     tuned = train(tiny_pairs, tmp_path / "b", _cfg(steps=3, save_every=3, init=str(slim)), device="cpu", progress=False)
     assert tuned["step"] == 3

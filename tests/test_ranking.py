@@ -110,3 +110,47 @@ def test_the_baseline_ranked_in_comes_first_only_where_the_ranker_prefers_it(ran
     assert [x.source for x in nothing] == ["geometric"]
     with pytest.raises(ValueError, match="needs a ranker"):
         label_image(img, along, style, crop, fallback="ranked")
+
+
+def _upright_box(width, height, left=50, top=30, size=(160, 200)):
+    """An upright box's mask as an oblique camera sees it, and its grasp: across the top strip, as Cornell's."""
+    mask = np.zeros(size, bool)
+    mask[top:top + height, left:left + width] = True
+    grasp = np.array([left + width / 2, top + 6, np.pi / 2, 0.3 * width, 24.0])  # jaws closing down the image
+    return mask, grasp
+
+
+def test_the_image_axis_features_say_where_a_label_sits_on_its_mask():
+    mask, grasp = _upright_box(40, 60)
+    bottom = grasp + [0, 48, 0, 0, 0]  # the same rectangle at the mask's bottom strip
+    side = grasp + [15, 0, 0, 0, 0]
+    f = rectangle_features(np.stack([grasp, bottom, side]), mask)
+    row, column = f[:, FEATURES.index("row_in_mask")], f[:, FEATURES.index("column_off_middle")]
+    np.testing.assert_allclose(row, [(36 - 30.5) / 59, (84 - 30.5) / 59, (36 - 30.5) / 59])
+    np.testing.assert_allclose(column, [0, 0, 15 / 39])
+    flipped = rectangle_features(grasp * [1, -1, -1, 1, 1] + [0, 159 + 1, 0, 0, 0], mask[::-1])
+    np.testing.assert_allclose(flipped[0, FEATURES.index("row_in_mask")], 1 - row[0], atol=1e-9)
+
+
+def test_a_ranker_fitted_on_upright_boxes_prefers_their_top_strip():
+    rng = np.random.default_rng(3)
+    boxes = [_upright_box(int(rng.integers(30, 50)), int(rng.integers(50, 80)), left=int(rng.integers(20, 100)))
+             for _ in range(10)]
+    ranker = fit_ranker([m for m, _ in boxes], [params_to_corners(g) for _, g in boxes], samples=200)
+    mask, grasp = _upright_box(44, 70, left=70)
+    bottom = grasp + [0, 70 - 12, 0, 0, 0]  # mirror image about the box's middle row: the mask alone cannot tell
+    top_score, bottom_score = ranker.score(np.stack([grasp, bottom]), mask)
+    assert top_score > 0.5 > bottom_score
+
+
+def test_a_ranker_fitted_before_the_image_axis_features_scores_as_it_did(ranker):
+    old_names = FEATURES[:15]
+    d = {**ranker.to_dict(), "features": list(old_names)}
+    d.update(mean=d["mean"][:15], scale=d["scale"][:15], weights=d["weights"][:15])
+    old = GraspRanker.from_dict(d)
+    assert old.features == old_names and GraspRanker.from_dict(old.to_dict()) == old
+    mask, grasp = _bar(90, 22, -0.7, centre=(70, 65))
+    z = (rectangle_features(grasp, mask)[:, :15] - np.asarray(old.mean)) / np.asarray(old.scale)
+    np.testing.assert_allclose(old.score(grasp, mask), 1 / (1 + np.exp(-(z @ np.asarray(old.weights) + old.bias))))
+    with pytest.raises(ValueError, match="do not match"):
+        GraspRanker.from_dict({**d, "weights": d["weights"][:3]})

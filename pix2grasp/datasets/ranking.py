@@ -11,7 +11,15 @@ about it:
 * the centre's distance from the centroid (over the square root of the area);
 * the opening's angle to the minor axis, alone and weighted by the elongation;
 * the opening over the minor extent, the opening over the plate size;
-* the elongation and solidity, which place images on a common scale.
+* the elongation and solidity, which place images on a common scale;
+* where the centre lies between the mask's top and bottom rows in the image
+  (0 to 1), squared, times the solidity and times the compactness (one less
+  the elongation), and how far it lies from the mask's middle column, over
+  the mask's width. These alone are tied to the image's axes, not the
+  object's: a camera that looks at the table obliquely, as the Cornell rig
+  does, shows an upright box's top face, where a top-down gripper closes,
+  as the top strip of its mask, and a ranker fitted on such photos learns
+  it. Fitted on another camera's photos, they weigh what that camera shows.
 
 It is a logistic regression fitted on labelled images: their positives,
 perturbed copies of them (shifted, turned, resized) and rectangles placed at
@@ -43,6 +51,7 @@ FEATURES = (
     "occupancy_0.00", "occupancy_0.14", "occupancy_0.28", "occupancy_0.42", "occupancy_0.56", "occupancy_0.70",
     "occupancy_spread", "centre_distance", "centre_distance_sq", "elongated_alignment", "alignment",
     "elongation", "solidity", "opening_over_minor", "log_opening_over_plate",
+    "row_in_mask", "row_in_mask_sq", "row_in_mask_solid", "row_in_mask_compact", "column_off_middle",
 )
 #: Weight of the log of a label's votes beside the ranker's log-odds (:func:`rank_order`). 1: the ranker's odds
 #: times the votes, two pieces of evidence taken as independent; 0: the ranker alone.
@@ -65,7 +74,7 @@ def rectangle_features(params, mask: np.ndarray, shape=None) -> np.ndarray:
 
     Returns
     -------
-    features : ndarray, shape (N, 15), float64
+    features : ndarray, shape (N, 20), float64
         Columns named by :data:`FEATURES`; all are free of the image's scale.
 
     Examples
@@ -74,6 +83,8 @@ def rectangle_features(params, mask: np.ndarray, shape=None) -> np.ndarray:
     >>> f = rectangle_features([[30, 20, np.pi / 2, 8, 20], [30, 20, 0, 8, 20]], mask)
     >>> f[:, FEATURES.index("alignment")].round(2).tolist()  # across the minor axis, then along the major
     [1.0, -1.0]
+    >>> f[:, FEATURES.index("row_in_mask")].round(2).tolist()  # halfway between the mask's top and bottom rows
+    [0.5, 0.5]
     """
     p = np.atleast_2d(np.asarray(params, dtype=np.float64))
     shape = object_shape(mask) if shape is None else shape
@@ -91,10 +102,15 @@ def rectangle_features(params, mask: np.ndarray, shape=None) -> np.ndarray:
     distance = np.hypot(p[:, X] - shape.centroid[0], p[:, Y] - shape.centroid[1]) / np.sqrt(shape.area)
     elongation = 1.0 - shape.minor_length / shape.major_length
     alignment = np.cos(2 * angle_difference(p[:, THETA], shape.major_angle + np.pi / 2))
+    filled_rows, filled_cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    top, bottom, left, right = filled_rows[0] + 0.5, filled_rows[-1] + 0.5, filled_cols[0] + 0.5, filled_cols[-1] + 0.5
+    row = (p[:, Y] - top) / max(bottom - top, 1.0)
+    column = np.abs(p[:, X] - 0.5 * (left + right)) / max(right - left, 1.0)
     n = len(p)
     return np.column_stack([
         folded, inside.std(axis=2).mean(axis=1), distance, distance ** 2, elongation * alignment, alignment,
         np.full(n, elongation), np.full(n, shape.solidity), p[:, W] / shape.minor_length, np.log(p[:, W] / p[:, H]),
+        row, row ** 2, row * shape.solidity, row * (1.0 - elongation), column,
     ])
 
 
@@ -138,7 +154,7 @@ def sample_candidates(positives, mask: np.ndarray, n: int, rng: np.random.Genera
 
 @dataclass(frozen=True)
 class GraspRanker:
-    """A fitted ranker: standardisation and logistic-regression weights over :data:`FEATURES`.
+    """A fitted ranker: standardisation and logistic-regression weights over some of :data:`FEATURES`.
 
     Attributes
     ----------
@@ -148,6 +164,10 @@ class GraspRanker:
     bias : float
     images : int
         How many labelled images it was fitted on.
+    features : tuple of str, length F
+        The columns of :func:`rectangle_features` it was fitted on, by name: all of
+        :data:`FEATURES`, or the first 15 for a ranker fitted before the image-axis
+        features (``row_in_mask`` ...) existed, which scores as it did then.
     """
 
     mean: tuple
@@ -155,24 +175,32 @@ class GraspRanker:
     weights: tuple
     bias: float
     images: int = 0
+    features: tuple = FEATURES
 
     def score(self, params, mask: np.ndarray, shape=None) -> np.ndarray:
         """Probability that each rectangle is right, shape (N,), float64 (see :func:`rectangle_features`)."""
-        z = (rectangle_features(params, mask, shape) - np.asarray(self.mean)) / np.asarray(self.scale)
+        x = rectangle_features(params, mask, shape)
+        if self.features != FEATURES:
+            x = x[:, [FEATURES.index(name) for name in self.features]]
+        z = (x - np.asarray(self.mean)) / np.asarray(self.scale)
         return 1.0 / (1.0 + np.exp(-(z @ np.asarray(self.weights) + self.bias)))
 
     def to_dict(self) -> dict:
-        """Plain numbers, for a checkpoint or JSON."""
-        return {**asdict(self), "features": list(FEATURES)}
+        """Plain numbers and names, for a checkpoint or JSON."""
+        return {**asdict(self), "features": list(self.features)}
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "GraspRanker | None":
         """The inverse of :meth:`to_dict`; None stays None (a model without a ranker)."""
         if d is None:
             return None
-        if tuple(d.get("features", FEATURES)) != FEATURES:
-            raise ValueError("the ranker was fitted on other features than this version computes")
-        return cls(tuple(d["mean"]), tuple(d["scale"]), tuple(d["weights"]), float(d["bias"]), int(d.get("images", 0)))
+        features = tuple(d.get("features", FEATURES))
+        unknown = [name for name in features if name not in FEATURES]
+        if unknown or len(features) != len(d["weights"]):
+            raise ValueError(f"the ranker was fitted on other features than this version computes: {', '.join(unknown)}"
+                             if unknown else "the ranker's weights do not match its features")
+        return cls(tuple(d["mean"]), tuple(d["scale"]), tuple(d["weights"]), float(d["bias"]), int(d.get("images", 0)),
+                   features)
 
 
 def fit_ranker(masks, positives, *, samples: int = 300, l2: float = 1e-3, seed: int = 0,

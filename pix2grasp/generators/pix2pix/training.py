@@ -182,7 +182,8 @@ def checkpoint_info(path) -> dict:
         ``path``, ``sha256`` (of the file), ``megabytes``, ``step``, ``parameters`` (generator),
         ``config`` (the run's :class:`TrainConfig` as a dict: recipe, size, crop, style, medians,
         ``init``), ``metrics`` (its validation at that step), ``best`` (the run's best step),
-        ``ranker`` (the images it was fitted on, 0 for none), ``platform`` (what its steps were
+        ``ranker`` (the images it was fitted on, 0 for none), ``ranker_features`` (how many of
+        :data:`~pix2grasp.datasets.ranking.FEATURES` it weighs, 0 for none), ``platform`` (what its steps were
         computed on, :func:`compute_platform`; None in checkpoints from before 2026-12-18) and
         ``provenance`` (an exported generator's data, steps, recipe and package version; else None).
 
@@ -200,6 +201,7 @@ def checkpoint_info(path) -> dict:
     return {"path": str(path), "sha256": digest, "megabytes": path.stat().st_size / 1e6, "step": int(state["step"]),
             "parameters": n_params, "config": state["config"], "metrics": state.get("metrics", {}),
             "best": state.get("best"), "ranker": int((state.get("ranker") or {}).get("images", 0)),
+            "ranker_features": len((state.get("ranker") or {}).get("weights", ())),
             "platform": state.get("platform"), "provenance": state.get("provenance")}
 
 
