@@ -25,7 +25,8 @@ It is a logistic regression fitted on labelled images: their positives,
 perturbed copies of them (shifted, turned, resized) and rectangles placed at
 random on the object, each labelled right or wrong by the rectangle metric
 against the image's positives. No pixel colour enters, so it carries from
-one camera to another as far as the masks do. Fitting takes a second for
+one camera to another as far as the masks do, and the image-axis features
+as far as the cameras look at the table alike. Fitting takes a second for
 sixty images; the model is a few dozen numbers, stored in the checkpoint.
 
 The ranker knows the mask, the votes know the generator: :func:`rank_order`
