@@ -263,7 +263,9 @@ RECIPES = {
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat": _no_validation(
         0, annotate=_BUNDLED_ANNOTATE),
     # BatchNorm's statistics recomputed for the saved weights (train --bn-batches 100, its default since 2026-12-20):
-    # the same training, other statistics in every checkpoint it hands on.
+    # the same training, other statistics in every checkpoint it hands on. A run trained since the ranker's
+    # image-axis features (also 2026-12-20) carries a ranker of 20 features; one cached before keeps its 15 and
+    # scores as it did, so a row's figure depends on when its runs were trained (the README gives both).
     **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
        "batchnorm": _no_validation(seed, members=3, bn_batches=100, annotate=_ANNOTATE_DEFAULTS)
        for seed, sets in _SEED_SETS},
