@@ -383,7 +383,8 @@ class _Models:
         """Everything a checkpoint restores; ``saved``: the generator to hand on, if not :attr:`generator`."""
         g, d = self.plain()
         trained = {"generator_train": g.state_dict()} if self.G_ema is not None else {}
-        return {"generator": (self.generator if saved is None else saved).state_dict(), **trained, "discriminator": d.state_dict(),
+        handed_on = self.generator if saved is None else saved
+        return {"generator": handed_on.state_dict(), **trained, "discriminator": d.state_dict(),
                 "opt_g": self.opt_g.state_dict(), "opt_d": self.opt_d.state_dict(),
                 "sched_g": self.sched_g.state_dict(), "sched_d": self.sched_d.state_dict(),
                 "scaler": self.scaler.state_dict()}
