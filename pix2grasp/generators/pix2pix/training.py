@@ -379,12 +379,12 @@ class _Models:
             else:
                 avg.copy_(now)  # BatchNorm's batch counter
 
-    def state(self, saved: nn.Module | None = None) -> dict:
-        """Everything a checkpoint restores; ``saved``: the generator to hand on, if not :attr:`generator`."""
+    def state(self, saved: nn.Module) -> dict:
+        """Everything a checkpoint restores; ``saved``: the generator it hands on (:attr:`generator`, or a copy
+        with recomputed BatchNorm statistics)."""
         g, d = self.plain()
         trained = {"generator_train": g.state_dict()} if self.G_ema is not None else {}
-        handed_on = self.generator if saved is None else saved
-        return {"generator": handed_on.state_dict(), **trained, "discriminator": d.state_dict(),
+        return {"generator": saved.state_dict(), **trained, "discriminator": d.state_dict(),
                 "opt_g": self.opt_g.state_dict(), "opt_d": self.opt_d.state_dict(),
                 "sched_g": self.sched_g.state_dict(), "sched_d": self.sched_d.state_dict(),
                 "scaler": self.scaler.state_dict()}
@@ -492,8 +492,7 @@ class _Checkpointer:
         with atomic_path(self.run / "config.json") as tmp:
             tmp.write_text(json.dumps(asdict(self.cfg), indent=2))
 
-    def save(self, step: int, m: _Models, metrics: dict, sheet: np.ndarray | None = None,
-             saved: nn.Module | None = None) -> None:
+    def save(self, step: int, m: _Models, saved: nn.Module, metrics: dict, sheet: np.ndarray | None = None) -> None:
         """Write this step's checkpoint, ``latest.pt``, the metrics row and the sample sheet;
         ``best.pt`` when its accuracy (or -L1) is the best so far, every time when there is no validation.
         ``saved``: the generator the checkpoint hands on (see :meth:`_Models.state`)."""
@@ -618,8 +617,8 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
                 saved = recompute_batchnorm(models.generator, data, cfg, style, dev, step) if cfg.bn_batches \
                     else models.generator
                 metrics, sheet = validate(saved, val, cfg, dev, score_fn, ranker)
-                checkpoints.save(step, models, {**metrics, "step": step, **losses, "seconds": time.perf_counter() - t0},
-                                 sheet, saved)
+                checkpoints.save(step, models, saved,
+                                 {**metrics, "step": step, **losses, "seconds": time.perf_counter() - t0}, sheet)
             if world > 1:
                 torch.distributed.barrier()
     bar.close()
