@@ -281,6 +281,11 @@ RECIPES = {
     # the pair's scale, the range the two crops at inference show them at (1 and 1.25) and beyond.
     **{f"region sizes-as-drawn 1000 steps no validation zoom 0.25 seed{k} scales 0.8,1": _no_validation(
         k, zoom=0.25, annotate=dict(scales=(0.8, 1.0))) for k in range(12)},
+    # Training crops in random colours (train --colour 0.2: brightness, contrast and saturation x U(0.8, 1.2), the hue
+    # turned by up to 36 deg): the README's recipe otherwise, so each row pairs with the batchnorm row of its seeds.
+    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
+       "batchnorm colour 0.2": _no_validation(seed, members=3, bn_batches=100, colour=0.2, annotate=_ANNOTATE_DEFAULTS)
+       for seed, sets in _SEED_SETS},
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
@@ -288,7 +293,7 @@ RECIPES = {
     "region sizes-as-drawn samples4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(samples=4)),
 }
 #: Train options added after runs were cached, each at its value that trains as those runs did.
-_LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0}
+_LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0, "colour": 0.0}
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps, BatchNorm's
 #: moving-average statistics (as every row before the ``batchnorm`` ones was trained).
 BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1, bn_batches=0)

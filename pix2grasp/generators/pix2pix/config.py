@@ -104,6 +104,9 @@ class TrainConfig:
     jitter: float = _opt(30 / 256, "Random shift of the crop, as a share of its side.")
     zoom: float = _opt(0.0, "Random enlargement of each training crop on top of the jitter's, up to this share "
                             "(uniform), so objects are seen at a range of sizes. 0: off.")
+    colour: float = _opt(0.0, "Random colours of each training crop of this strength s: brightness, contrast and "
+                              "saturation scaled by U(1 - s, 1 + s), the hue turned by up to s x 180 deg; the "
+                              "mask and the rectangles stay. 0: off.")
     flip: bool = _opt(True, "Random horizontal flips.")
     rotate: bool = _opt(False, "Random quarter turns on top of the flip (all eight views of the crop in training).")
     val_views: int = _opt(8, "Views of each validation crop that vote, as annotate --views (1-8).")

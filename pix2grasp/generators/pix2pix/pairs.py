@@ -39,6 +39,7 @@ from ...datasets.objects import centroid, grasp_prior, object_mask
 from ...datasets.problems import InputError, Problems
 from ...datasets.splits import image_wise_split, object_share, object_wise_split
 from ...datasets.tables import write_table
+from .photometric import draw_colour_factors, jitter_colours
 from .views import view_image, view_matrix
 
 __all__ = ["CROP_POLICIES", "PairData", "crop_for", "make_pairs", "nearest_to_centre", "redraw_validation", "stack_inputs"]
@@ -321,12 +322,16 @@ class PairData:
 
     def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
               mask_channel: bool, alternatives: int = 0, rotate: bool = False, regions: bool = False,
-              depth_channel: bool = False, prior_channel: bool = False, zoom: float = 0.0) -> dict:
+              depth_channel: bool = False, prior_channel: bool = False, zoom: float = 0.0,
+              colour: float = 0.0) -> dict:
         """Augmented pixels: jitter-crop, flip (and turn) A and the rectangles, then draw the targets.
 
         Each pair is enlarged by ``1 + jitter`` (times a further ``1 + U(0, zoom)``
         with ``zoom`` > 0, a draw of its own) and cut back to its side at a random
         offset, so objects are shown larger than in the pair by that factor.
+        With ``colour`` > 0, A's colours change too, before the targets are drawn on it
+        (:func:`~.photometric.draw_colour_factors` of that strength); the mask, the depth
+        and the rectangles do not.
 
         Returns
         -------
@@ -364,6 +369,8 @@ class PairData:
                 q = int(rng.integers(0, 4))
                 a, m, d = view_image(a, q), view_image(m[..., None], q)[..., 0], view_image(d[..., None], q)[..., 0]
                 rects = affine(rects, view_matrix(q, s))
+            if colour:
+                a = jitter_colours(a, **draw_colour_factors(rng, colour))
             rects = (list(rects[:1]) + list(rects[1:]) * k)[:k]
             out["targets"].append(np.stack([draw_rectangles(a, r[None], style) for r in rects]))
             if regions:
