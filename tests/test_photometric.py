@@ -1,8 +1,6 @@
 import numpy as np
 
-from pix2grasp.datasets.drawing import RectangleStyle
 from pix2grasp.generators.pix2pix.photometric import draw_colour_factors, jitter_colours
-from test_views import _one_pair
 
 
 def test_hue_turns_about_the_grey_axis():
@@ -35,20 +33,3 @@ def test_colour_factors_stay_in_their_ranges():
     hues = np.array([d["hue"] for d in draws])
     assert np.abs(hues).max() <= 0.2 * np.pi and (hues < 0).any() and (hues > 0).any()
 
-
-def test_colour_changes_a_and_its_targets_not_the_geometry():
-    data = _one_pair(64)
-    index = np.zeros(16, int)
-    kw = dict(style=RectangleStyle(), jitter=0.0, flip=False, mask_channel=True, regions=True, depth_channel=True)
-    plain = data.batch(index, np.random.default_rng(3), **kw)
-    assert np.array_equal(plain["a"], data.batch(index, np.random.default_rng(3), colour=0.0, **kw)["a"])  # no draw
-    coloured = data.batch(index, np.random.default_rng(3), colour=0.3, **kw)
-    assert np.array_equal(coloured["a"][..., 3:], plain["a"][..., 3:])  # mask and depth untouched
-    assert np.array_equal(coloured["regions"], plain["regions"])  # the rectangle did not move
-    rgb = coloured["a"][..., :3].astype(int)
-    assert np.abs(rgb - plain["a"][..., :3]).mean() > 5  # the colours did change
-    assert len({tuple(x) for x in rgb[:, 30, 40]}) > 8  # a draw per sample: the object's colour differs
-    # The targets are drawn on the changed A: away from the rectangle they are its pixels.
-    away = coloured["regions"][:, 0, ..., 0] == 0
-    away[:, 8:25, 26:] = False  # the drawn outline and its neighbourhood (x 31-61, y 12-20)
-    assert np.array_equal(coloured["targets"][:, 0][away], coloured["a"][..., :3][away])

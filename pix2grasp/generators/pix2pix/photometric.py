@@ -14,7 +14,7 @@ import numpy as np
 __all__ = ["draw_colour_factors", "jitter_colours"]
 
 #: Luma weights (ITU-R BT.601) for saturation and contrast.
-_LUMA = np.array([0.299, 0.587, 0.114])
+_LUMA = np.array([0.299, 0.587, 0.114], np.float32)
 
 
 def _hue_rotation(angle: float) -> np.ndarray:
@@ -55,7 +55,7 @@ def jitter_colours(rgb: np.ndarray, brightness: float = 1.0, contrast: float = 1
     [0, 200, 0]
     """
     x = rgb.astype(np.float32) @ _hue_rotation(hue).T.astype(np.float32)
-    luma = (x @ _LUMA.astype(np.float32))[..., None]
+    luma = (x @ _LUMA)[..., None]
     x = luma + saturation * (x - luma)
     x = luma.mean() + contrast * (x - luma.mean())
     return np.clip(np.rint(brightness * x), 0, 255).astype(np.uint8)
