@@ -287,11 +287,15 @@ RECIPES = {
        "batchnorm colour 0.2": _no_validation(seed, members=3, bn_batches=100, colour=0.2, annotate=_ANNOTATE_DEFAULTS)
        for seed, sets in _SEED_SETS},
     # The README's recipe with fewer test-time views (annotate --views 2: the identity and its mirror, all that
-    # flip-only training shows; 4: with the half turn): the batchnorm rows' runs, annotated again.
+    # flip-only training shows; 4: with the half turn), and two views on eight crop sides from 0.8 to 1, as many
+    # crops as the defaults' sixteen: the batchnorm rows' runs, annotated again.
     **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
-       f"batchnorm views {views}": _no_validation(seed, members=3, bn_batches=100,
-                                                  annotate={**_ANNOTATE_DEFAULTS, "views": views})
-       for seed, sets in _SEED_SETS for views in (2, 4)},
+       f"batchnorm {variant}": _no_validation(seed, members=3, bn_batches=100,
+                                              annotate={**_ANNOTATE_DEFAULTS, **views})
+       for seed, sets in _SEED_SETS
+       for variant, views in (("views 2", dict(views=2)), ("views 4", dict(views=4)),
+                              ("views 2 eight sides",
+                               dict(views=2, scales=(0.8, 0.829, 0.857, 0.886, 0.914, 0.943, 0.971, 1.0))))},
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
