@@ -80,10 +80,10 @@ _BUNDLED_ANNOTATE = {**_ANNOTATE_DEFAULTS, "span_limit": False}
 _SEED_SETS = ((0, ""), (3, " seeds 3-5"), (6, " seeds 6-8"), (9, " seeds 9-11"))
 
 
-def _no_validation(seed: int, members: int = 1, annotate: dict | None = None, **train) -> dict:
-    """``members`` runs of 1,000 steps from ``seed`` on pairs without a validation split; ``annotate``'s options."""
+def _no_validation(seed: int, members: int = 1, annotate: dict | None = None, steps: int = 1000, **train) -> dict:
+    """``members`` runs of ``steps`` from ``seed`` on pairs without a validation split; ``annotate``'s options."""
     recipe = dict(pairs={**_PAIRS, "val_fraction": 0.0},
-                  train=dict(head="region", steps=1000, seed=seed, **({"members": members} if members > 1 else {}),
+                  train=dict(head="region", steps=steps, seed=seed, **({"members": members} if members > 1 else {}),
                              **train))
     return {**recipe, "annotate": annotate} if annotate else recipe
 
@@ -285,6 +285,11 @@ RECIPES = {
     # turned by up to 36 deg): the README's recipe otherwise, so each row pairs with the batchnorm row of its seeds.
     **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
        "batchnorm colour 0.2": _no_validation(seed, members=3, bn_batches=100, colour=0.2, annotate=_ANNOTATE_DEFAULTS)
+       for seed, sets in _SEED_SETS},
+    # The README's recipe on half its schedule (train --steps 500): the three-member rows fell from 1,000 to 2,000 and
+    # 3,000 steps, and 1,000 was the shortest measured. Each row pairs with the batchnorm row of its seeds.
+    **{f"region sizes-as-drawn 3 seeds 500 steps no validation{sets} scales 0.8,1 support 1 span limit seat batchnorm":
+       _no_validation(seed, members=3, steps=500, bn_batches=100, annotate=_ANNOTATE_DEFAULTS)
        for seed, sets in _SEED_SETS},
     # The README's recipe with fewer test-time views (annotate --views 2: the identity and its mirror, all that
     # flip-only training shows; 4: with the half turn), and two views on eight crop sides from 0.8 to 1, as many
