@@ -301,6 +301,11 @@ RECIPES = {
        for variant, views in (("views 2", dict(views=2)), ("views 4", dict(views=4)),
                               ("views 2 eight sides",
                                dict(views=2, scales=(0.8, 0.829, 0.857, 0.886, 0.914, 0.943, 0.971, 1.0))))},
+    # The README's recipe with generators three quarters as wide (train --ngf 12, 1.47 M weights, 2.9 MB in fp16):
+    # three of them fit the bundled model's 10 MB where three of ngf 16 (5.2 MB each) do not.
+    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
+       "batchnorm ngf 12": _no_validation(seed, members=3, bn_batches=100, ngf=12, annotate=_ANNOTATE_DEFAULTS)
+       for seed, sets in _SEED_SETS},
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
