@@ -88,6 +88,17 @@ def _no_validation(seed: int, members: int = 1, annotate: dict | None = None, st
     return {**recipe, "annotate": annotate} if annotate else recipe
 
 
+def _readme_recipe_sets(variant: str = "", steps: int = 1000, annotate: dict | None = None, **train) -> dict:
+    """Rows of the README's recipe (three members, BatchNorm recomputed, ``annotate``'s defaults), one per seed set.
+
+    ``variant`` ends each row's name; ``steps``, ``annotate`` (over the defaults) and ``train`` change the recipe.
+    """
+    return {f"region sizes-as-drawn 3 seeds {steps} steps no validation{sets} scales 0.8,1 support 1 span limit seat "
+            f"batchnorm{variant}": _no_validation(seed, members=3, steps=steps, bn_batches=100,
+                                                  annotate={**_ANNOTATE_DEFAULTS, **(annotate or {})}, **train)
+            for seed, sets in _SEED_SETS}
+
+
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
     "region": dict(pairs=_PAIRS, train=_MEDIANS),
@@ -266,9 +277,7 @@ RECIPES = {
     # the same training, other statistics in every checkpoint it hands on. A run trained since the ranker's
     # image-axis features (also 2026-12-20) carries a ranker of 20 features; one cached before keeps its 15 and
     # scores as it did, so a row's figure depends on when its runs were trained (the README gives both).
-    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
-       "batchnorm": _no_validation(seed, members=3, bn_batches=100, annotate=_ANNOTATE_DEFAULTS)
-       for seed, sets in _SEED_SETS},
+    **_readme_recipe_sets(),
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm":
        _no_validation(k, bn_batches=100, annotate=_ANNOTATE_DEFAULTS) for k in range(12)},
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat batchnorm": _no_validation(
@@ -283,29 +292,20 @@ RECIPES = {
         k, zoom=0.25, annotate=dict(scales=(0.8, 1.0))) for k in range(12)},
     # Training crops in random colours (train --colour 0.2: brightness, contrast and saturation x U(0.8, 1.2), the hue
     # turned by up to 36 deg): the README's recipe otherwise, so each row pairs with the batchnorm row of its seeds.
-    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
-       "batchnorm colour 0.2": _no_validation(seed, members=3, bn_batches=100, colour=0.2, annotate=_ANNOTATE_DEFAULTS)
-       for seed, sets in _SEED_SETS},
+    **_readme_recipe_sets(" colour 0.2", colour=0.2),
     # The README's recipe on half its schedule (train --steps 500): the three-member rows fell from 1,000 to 2,000 and
     # 3,000 steps, and 1,000 was the shortest measured. Each row pairs with the batchnorm row of its seeds.
-    **{f"region sizes-as-drawn 3 seeds 500 steps no validation{sets} scales 0.8,1 support 1 span limit seat batchnorm":
-       _no_validation(seed, members=3, steps=500, bn_batches=100, annotate=_ANNOTATE_DEFAULTS)
-       for seed, sets in _SEED_SETS},
+    **_readme_recipe_sets(steps=500),
     # The README's recipe with fewer test-time views (annotate --views 2: the identity and its mirror, all that
     # flip-only training shows; 4: with the half turn), and two views on eight crop sides from 0.8 to 1, as many
     # crops as the defaults' sixteen: the batchnorm rows' runs, annotated again.
-    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
-       f"batchnorm {variant}": _no_validation(seed, members=3, bn_batches=100,
-                                              annotate={**_ANNOTATE_DEFAULTS, **views})
-       for seed, sets in _SEED_SETS
-       for variant, views in (("views 2", dict(views=2)), ("views 4", dict(views=4)),
-                              ("views 2 eight sides",
-                               dict(views=2, scales=(0.8, 0.829, 0.857, 0.886, 0.914, 0.943, 0.971, 1.0))))},
+    **_readme_recipe_sets(" views 2", annotate=dict(views=2)),
+    **_readme_recipe_sets(" views 4", annotate=dict(views=4)),
+    **_readme_recipe_sets(" views 2 eight sides",
+                          annotate=dict(views=2, scales=(0.8, 0.829, 0.857, 0.886, 0.914, 0.943, 0.971, 1.0))),
     # The README's recipe with generators three quarters as wide (train --ngf 12, 1.47 M weights, 2.9 MB in fp16):
     # three of them fit the bundled model's 10 MB where three of ngf 16 (5.2 MB each) do not.
-    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 span limit seat "
-       "batchnorm ngf 12": _no_validation(seed, members=3, bn_batches=100, ngf=12, annotate=_ANNOTATE_DEFAULTS)
-       for seed, sets in _SEED_SETS},
+    **_readme_recipe_sets(" ngf 12", ngf=12),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
