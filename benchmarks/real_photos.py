@@ -99,6 +99,9 @@ def _readme_recipe_sets(variant: str = "", steps: int = 1000, annotate: dict | N
             for seed, sets in _SEED_SETS}
 
 
+#: The README's recipe (``train``'s and ``annotate``'s defaults), one row per seed set: its four draws.
+README_SETS = _readme_recipe_sets()
+
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
     "region": dict(pairs=_PAIRS, train=_MEDIANS),
@@ -277,7 +280,7 @@ RECIPES = {
     # the same training, other statistics in every checkpoint it hands on. A run trained since the ranker's
     # image-axis features (also 2026-12-20) carries a ranker of 20 features; one cached before keeps its 15 and
     # scores as it did, so a row's figure depends on when its runs were trained (the README gives both).
-    **_readme_recipe_sets(),
+    **README_SETS,
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm":
        _no_validation(k, bn_batches=100, annotate=_ANNOTATE_DEFAULTS) for k in range(12)},
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat batchnorm": _no_validation(
@@ -592,21 +595,103 @@ def summarise(rows: list[dict]) -> dict:
     return s
 
 
+def clear_chance(draws: list[dict], objects: list[dict], baseline: dict, points: float = 0.15) -> dict:
+    """How often a new draw of a recipe would clear the baseline + ``points`` on each fold, and on all three.
+
+    Each draw (a training of the recipe: a seed set) gives every image a verdict. A new draw is modelled object by
+    object: each object's images take their verdicts together from one of the draws, each draw alike likely, and
+    the objects independently of each other. This keeps what an object's images share (they fail together: the
+    same object in new poses) and drops what a whole draw shares (a lucky set is lucky on every object), so the
+    spread of a fold's count is, if anything, understated. The chance is exact, by convolving the objects'
+    counts, not sampled.
+
+    Parameters
+    ----------
+    draws : list of dict
+        Per draw, ``{image_id: right}`` over the same images.
+    objects : list of dict
+        :func:`read_objects`'s rows (``image_id``, ``object_id``, ``fold``).
+    baseline : dict
+        ``{image_id: right}`` for the geometric baseline, which does not vary.
+    points : float
+        The margin over the baseline a fold must reach, as a share of its images.
+
+    Returns
+    -------
+    chance : dict
+        Per fold (``"0"``, ...) a dict of ``images``, ``baseline`` and ``need`` (images right), the draws'
+        ``counts`` and ``chance`` (of a new draw reaching ``need``); ``"all"``: the chance of every fold at once.
+
+    Examples
+    --------
+    >>> objs = [dict(image_id=f"i{k}", object_id=f"o{k // 2}", fold="0") for k in range(4)]
+    >>> draws = [{"i0": True, "i1": True, "i2": True, "i3": False}, {"i0": False, "i1": False, "i2": True, "i3": True}]
+    >>> r = clear_chance(draws, objs, {"i0": True, "i1": True, "i2": False, "i3": False}, points=0.25)
+    >>> r["0"]["need"], r["0"]["counts"], r["0"]["chance"]  # 3 of 4; o0 gives 2 or 0, o1 gives 1 or 2
+    (3, [3, 2], 0.5)
+    """
+    out, every = {}, 1.0
+    for fold in sorted({o["fold"] for o in objects}):
+        rows = [o for o in objects if o["fold"] == fold]
+        n, base = len(rows), sum(bool(baseline[o["image_id"]]) for o in rows)
+        # The smallest count at or over the target; the tolerance keeps 0.95 of 20 at 19, not 20.
+        need = int(np.ceil((base / n + points) * n - 1e-9))
+        pmf = np.ones(1)
+        for obj in sorted({o["object_id"] for o in rows}):
+            ids = [o["image_id"] for o in rows if o["object_id"] == obj]
+            counts = np.array([sum(bool(d[i]) for i in ids) for d in draws])
+            pmf = np.convolve(pmf, np.bincount(counts, minlength=len(ids) + 1) / len(draws))
+        chance = float(pmf[need:].sum()) if need < len(pmf) else 0.0
+        out[fold] = dict(images=n, baseline=base, need=need, chance=chance,
+                         counts=[sum(bool(d[o["image_id"]]) for o in rows) for d in draws])
+        every *= chance
+    out["all"] = every
+    return out
+
+
+def print_reach(results: Path, recipes: list[str], objects: list[dict]) -> None:
+    """:func:`clear_chance` of the finished ``recipes`` taken as draws of one recipe, alone and ranked in."""
+    done = [json.loads(line) for line in results.read_text().splitlines()] if results.is_file() else []
+    folds = sorted({o["fold"] for o in objects})
+    rows = {}
+    for name in recipes:
+        found = [next((d for d in reversed(done) if d["recipe"] == name and d["fold"] == f), None) for f in folds]
+        if None in found:
+            raise SystemExit(f"--reach: {name!r} has no finished fold {folds[found.index(None)]} in {results}: "
+                             "run the benchmark on it first, without --reach")
+        rows[name] = found
+    baseline = {k: v for r in next(iter(rows.values())) for k, v in r["baseline_correct"].items()}
+    for column, label in (("alone_correct", "Pix2Pix alone"), ("ranked_correct", "the baseline ranked in")):
+        if not all(column in r for found in rows.values() for r in found):
+            continue
+        draws = [{k: v for r in found for k, v in r[column].items()} for found in rows.values()]
+        c = clear_chance(draws, objects, baseline)
+        print(f"{label}, {len(draws)} draws: " + "; ".join(
+            f"fold {f} needs {c[f]['need']} of {c[f]['images']} (baseline {c[f]['baseline']}), draws "
+            f"{'/'.join(map(str, c[f]['counts']))}, chance {c[f]['chance']:.1%}" for f in folds)
+            + f"; every fold {c['all']:.1%}", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, required=True, help="The Cornell sample (pcd0100-pcd0159).")
     ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--recipes", nargs="*",
-                    default=["region sizes-as-drawn 3 seeds 1000 steps no validation scales 0.8,1 support 1 span "
-                             "limit seat batchnorm"],
-                    choices=list(RECIPES), help="Default: the README's real-data recipe (train's defaults, three "
-                                                "members of 1,000 steps, on pairs without validation), labelled "
-                                                "with annotate's defaults.")
+    ap.add_argument("--recipes", nargs="*", choices=list(RECIPES),
+                    help="Default: the README's real-data recipe (train's defaults, three members of 1,000 steps, "
+                         "on pairs without validation), labelled with annotate's defaults; with --reach, its four "
+                         "seed sets.")
     ap.add_argument("--steps", type=int, help="Override the training steps of every recipe.")
     ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
     ap.add_argument("--rescore", action="store_true",
                     help="Score finished folds again from their cached runs (columns added since they ran).")
+    ap.add_argument("--reach", action="store_true",
+                    help="Take the finished --recipes as draws of one recipe (its seed sets) and print how often a "
+                         "new draw would clear the baseline + 15 points on each fold and on all (no training).")
     args = ap.parse_args()
+    if args.reach:
+        print_reach(args.out / "results.jsonl", args.recipes or list(README_SETS), read_objects())
+        return
+    args.recipes = args.recipes or [next(iter(README_SETS))]
     import torch
 
     torch.set_num_threads(2)
