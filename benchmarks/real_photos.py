@@ -309,6 +309,9 @@ RECIPES = {
     # The README's recipe with generators three quarters as wide (train --ngf 12, 1.47 M weights, 2.9 MB in fp16):
     # three of them fit the bundled model's 10 MB where three of ngf 16 (5.2 MB each) do not.
     **_readme_recipe_sets(" ngf 12", ngf=12),
+    # The README's recipe with the baseline's grasp as a further input channel (train --prior): on the upright
+    # boxes the sets get wrong (pcd0147, 0148, 0149, 0151) the baseline is right.
+    **_readme_recipe_sets(" prior", prior_channel=True),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
