@@ -49,7 +49,9 @@ Run (one torch job at a time on a 2-core machine):
     python benchmarks/real_photos.py --data DATA --out /tmp/real --recipes "region 256px sizes-as-drawn" layer
 
 Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds (``--rescore`` scores
-them again from their cached runs, for columns added since).
+them again from their cached runs, for columns added since). ``--reach`` trains nothing: it takes finished
+rows as draws of one recipe (by default the README recipe's four seed sets) and prints how often a new
+training would clear the baseline + 15 points on each fold and on every fold (:func:`clear_chance`).
 """
 
 from __future__ import annotations
