@@ -600,6 +600,16 @@ def summarise(rows: list[dict]) -> dict:
     return s
 
 
+def read_results(results: Path) -> list[dict]:
+    """The rows of ``OUT/results.jsonl``, in the order they were written; none before the first run."""
+    return [json.loads(line) for line in results.read_text().splitlines()] if results.is_file() else []
+
+
+def finished_row(done: list[dict], name: str, fold: str) -> dict | None:
+    """The latest row of recipe ``name`` on ``fold`` among :func:`read_results`'s, or None."""
+    return next((d for d in reversed(done) if d["recipe"] == name and d["fold"] == fold), None)
+
+
 def clear_chance(draws: list[dict], objects: list[dict], baseline: dict, points: float = 0.15) -> dict:
     """How often a new draw of a recipe would clear the baseline + ``points`` on each fold, and on all three.
 
@@ -656,11 +666,11 @@ def clear_chance(draws: list[dict], objects: list[dict], baseline: dict, points:
 
 def print_reach(results: Path, recipes: list[str], objects: list[dict]) -> None:
     """:func:`clear_chance` of the finished ``recipes`` taken as draws of one recipe, alone and ranked in."""
-    done = [json.loads(line) for line in results.read_text().splitlines()] if results.is_file() else []
+    done = read_results(results)
     folds = sorted({o["fold"] for o in objects})
     rows = {}
     for name in recipes:
-        found = [next((d for d in reversed(done) if d["recipe"] == name and d["fold"] == f), None) for f in folds]
+        found = [finished_row(done, name, f) for f in folds]
         if None in found:
             raise SystemExit(f"--reach: {name!r} has no finished fold {folds[found.index(None)]} in {results}: "
                              "run the benchmark on it first, without --reach")
@@ -707,7 +717,7 @@ def main():
           f"of {r['regular_images']}, irregular {r['irregular']:.1%} of {r['irregular_images']}; "
           f"wrong: {' '.join(r['wrong'])}", flush=True)
     results = args.out / "results.jsonl"
-    done = [json.loads(line) for line in results.read_text().splitlines()] if results.is_file() else []
+    done = read_results(results)
     folds = sorted({o["fold"] for o in objects})
     print(f"{'recipe':24s} {'alone':>14s} {'+fallback':>14s} {'translate':>10s} {'keep':>7s} "
           f"{'latest.pt':>14s} {'baseline':>14s} {'margin min':>10s} {'train min':>9s}")
@@ -718,7 +728,7 @@ def main():
         tag = name if args.steps is None else f"{name}@{args.steps}"
         rows = []
         for fold in folds:
-            row = next((d for d in reversed(done) if d["recipe"] == tag and d["fold"] == fold), None)
+            row = finished_row(done, tag, fold)
             if row is None or args.rescore:
                 row = run_fold(args.data, args.out, tag, recipe, objects, fold)
                 with results.open("a") as f:
