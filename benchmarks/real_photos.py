@@ -314,6 +314,10 @@ RECIPES = {
     # The README's recipe with the baseline's grasp as a further input channel (train --prior): on the upright
     # boxes the sets get wrong (pcd0147, 0148, 0149, 0151) the baseline is right.
     **_readme_recipe_sets(" prior", prior_channel=True),
+    # The README's recipe on a seeded half of each fold's training objects (5 or 6 of 10 to 12), the k-th seed set on the
+    # k-th draw of them: a learning curve, not a recipe. How much would more labelled objects give?
+    **{name: {**recipe, "pairs": {**recipe["pairs"], "objects": 0.5, "objects_seed": k}}
+       for k, (name, recipe) in enumerate(_readme_recipe_sets(" half the objects").items())},
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
