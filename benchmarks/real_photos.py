@@ -318,6 +318,10 @@ RECIPES = {
     # k-th draw of them: a learning curve, not a recipe. How much would more labelled objects give?
     **{name: {**recipe, "pairs": {**recipe["pairs"], "objects": 0.5, "objects_seed": k}}
        for k, (name, recipe) in enumerate(_readme_recipe_sets(" half the objects").items())},
+    # The README's recipe with each object mask completed by Cornell's depth (pairs --depth-mask; annotate and the
+    # baseline follow the model): the white cereal box's top strip, where its grasps close, is table-white.
+    **{name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
+       for name, recipe in _readme_recipe_sets(" depth mask").items()},
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
@@ -325,7 +329,8 @@ RECIPES = {
     "region sizes-as-drawn samples4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(samples=4)),
 }
 #: Train options added after runs were cached, each at its value that trains as those runs did.
-_LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0, "colour": 0.0}
+_LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0, "colour": 0.0,
+                  "depth_mask": False}
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps, BatchNorm's
 #: moving-average statistics (as every row before the ``batchnorm`` ones was trained).
 BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1, bn_batches=0)
@@ -364,15 +369,20 @@ def keep_objects(rows: list[dict], share: float, seed: int = 0) -> list[dict]:
     return [r for r, k in zip(rows, kept) if k]
 
 
-def routing_accuracy(data: Path, rows: list[dict]) -> dict:
-    """The routing rule on each whole image against the hand labels, per label and overall."""
+def routing_accuracy(data: Path, rows: list[dict], depth_mask: bool = False) -> dict:
+    """The routing rule on each whole image against the hand labels, per label and overall.
+
+    ``depth_mask``: each mask completed by the image's depth (Cornell's ``d.tiff``), as ``pairs --depth-mask``
+    makes them.
+    """
     from pix2grasp.annotator.routing import route
-    from pix2grasp.datasets.images import read_rgb
+    from pix2grasp.datasets.images import read_depth, read_rgb
     from pix2grasp.datasets.objects import object_mask, object_shape
 
     src = next(p.parent for p in sorted(Path(data).rglob("pcd*r.png")))
-    got = {r["image_id"]: route(object_shape(object_mask(read_rgb(src / f"{r['image_id']}r.png"))))[0]
-           for r in rows}
+    got = {r["image_id"]: route(object_shape(object_mask(
+        read_rgb(src / f"{r['image_id']}r.png"),
+        depth=read_depth(src / f"{r['image_id']}d.tiff") if depth_mask else None)))[0] for r in rows}
     out = {"all": float(np.mean([got[r["image_id"]] == r["shape"] for r in rows]))}
     for kind in ("regular", "irregular"):
         sel = [r for r in rows if r["shape"] == kind]
@@ -473,13 +483,14 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         """The pairs (made once) of the training folds' objects (the recipe's share of them, its ``drawn``-th
         draw), with this share of those for validation (none: every object, the folder's ``_all``)."""
         some = "" if share == 1.0 else f"_objects{share:g}" + (f"_drawn{drawn}" if drawn else "")
-        suffix = "" if val_fraction else "_all"
+        suffix = ("" if val_fraction else "_all") + ("_depthmask" if p.get("depth_mask") else "")
         dest = base / f"pairs_{p['crop_size']}_{p['size']}{'' if targets == 'all' else '_' + targets}{some}{suffix}"
         if not (dest / "pairs.parquet").is_file():
             tree = link_tree(data, keep_objects([r for r in objects if r["fold"] != fold], share, drawn),
                              base / f"train{some}")
             make_pairs(tree, dest, size=p["size"], crop="object", crop_size=p["crop_size"], split="object",
-                       targets=targets, val_fraction=val_fraction, seed=0, progress=False)
+                       targets=targets, val_fraction=val_fraction, seed=0, progress=False,
+                       depth_mask=p.get("depth_mask", False))
         return dest
 
     # Without validation (``val_fraction`` 0) every training object is learned from; the final weights are the model.
@@ -561,8 +572,10 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         with_base = np.array(every["ranked"])
         row.update(every_ranked=float(with_base.mean()), every_ranked_better=int((with_base > learned).sum()),
                    every_ranked_worse=int((with_base < learned).sum()))
-    write_baseline(sorted((held / "01").glob("*r.png")), work / "baseline",
-                   plate=TrainConfig.from_dict(best["config"]).median_plate_px)
+    # The baseline finds its masks as the model does (with depth where the pairs' masks had it).
+    trained = TrainConfig.from_dict(best["config"])
+    write_baseline(sorted((held / "01").glob("*r.png")), work / "baseline", plate=trained.median_plate_px,
+                   depth_mask=trained.depth_mask)
     row["baseline"], row["baseline_correct"] = per_image(evaluate(work / "baseline", held,
                                                                   problems=Problems(echo=None))[0])
     return row
@@ -716,10 +729,11 @@ def main():
     torch.set_num_threads(2)
     objects = read_objects()
     args.out.mkdir(parents=True, exist_ok=True)
-    r = routing_accuracy(args.data, objects)
-    print(f"routing (whole image, hand labels): {r['all']:.1%} overall; regular {r['regular']:.1%} "
-          f"of {r['regular_images']}, irregular {r['irregular']:.1%} of {r['irregular_images']}; "
-          f"wrong: {' '.join(r['wrong'])}", flush=True)
+    for depth_mask, masks in ((False, ""), (True, ", masks completed by depth")):
+        r = routing_accuracy(args.data, objects, depth_mask)
+        print(f"routing (whole image, hand labels{masks}): {r['all']:.1%} overall; regular {r['regular']:.1%} "
+              f"of {r['regular_images']}, irregular {r['irregular']:.1%} of {r['irregular_images']}; "
+              f"wrong: {' '.join(r['wrong'])}", flush=True)
     results = args.out / "results.jsonl"
     done = read_results(results)
     folds = sorted({o["fold"] for o in objects})

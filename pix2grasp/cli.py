@@ -226,15 +226,19 @@ def scenes(out, count, seed, camera, categories, workers, preview, check, stroke
 @click.option("--val-fraction", default=0.1, show_default=True, help="Share of images (or objects) for val/.")
 @click.option("--test-fraction", default=0.0, show_default=True, help="Share of images (or objects) for test/.")
 @click.option("--seed", default=0, show_default=True, help="Seed of the split.")
+@click.option("--depth-mask/--no-depth-mask", default=False, show_default=True,
+              help="Complete each object mask by the image's depth where it has one (white objects on a white "
+                   "table); a model trained on these pairs does the same in annotate.")
 @_library_call
-def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fraction, test_fraction, seed, problems):
+def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fraction, test_fraction, seed,
+          depth_mask, problems):
     """Write Pix2Pix pairs (aligned A|B layout) from DATASET into OUT."""
     from .datasets.drawing import RectangleStyle
     from .generators.pix2pix.pairs import make_pairs
 
     s = make_pairs(dataset, out, size=size, crop=crop, crop_size=crop_size, style=RectangleStyle(thickness=thickness),
                    targets=targets, split=split, val_fraction=val_fraction, test_fraction=test_fraction, seed=seed,
-                   problems=problems)
+                   problems=problems, depth_mask=depth_mask)
     click.echo(f"{s['images']} images -> pairs: " + ", ".join(f"{k} {v}" for k, v in s["pairs"].items() if v))
     click.echo(f"median rectangle in the crop: h {s['median_h']:.1f} px, w {s['median_w']:.1f} px")
     click.echo(f"wrote aligned pairs -> {out}/train, {out}/val; manifest -> {s['manifest']}")
@@ -354,6 +358,7 @@ def info(checkpoint, as_json):
         click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
                    f"w {c.median_w:.1f} px; " + (f"widest openings {c.opening_p95:.1f} px (the span limit)"
                                                    if c.opening_p95 else "no span limit")
+                   + ("; object masks completed by depth where found" if c.depth_mask else "")
                    + (f"; started from {c.init}" if c.init else "")
                    + (f"; learned from a draw of {c.member_objects:.0%} of the training objects (seed {c.seed})"
                       if c.member_objects < 1 else ""))

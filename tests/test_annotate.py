@@ -221,7 +221,7 @@ def test_annotate_runs_every_view_on_every_scale(tiny_model, tiny_scenes, tmp_pa
 
     model = Pix2PixModel(tiny_model, "cpu")
     image = next(tiny_scenes.rglob("*r.png"))
-    _, _, crops, _, nets = model.read_batch([image], None, scales=(0.8, 1.0))
+    _, _, _, crops, _, nets = model.read_batch([image], None, scales=(0.8, 1.0))
     assert [c[0].size for c in crops] == [round(0.8 * model.config.crop_size), model.config.crop_size]
     assert len(nets) == 2 and nets[0][0].shape == nets[1][0].shape
     counts = {}

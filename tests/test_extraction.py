@@ -127,6 +127,38 @@ def test_object_mask_centroid_and_routing():
     assert route(object_shape(object_mask(u_shape)))[0] == "irregular"
 
 
+def _two_tone_box_on_a_tilted_table(white_half=True):
+    """A box whose left half is red and right half table-white, and the depth that shows all of it."""
+    img = _table()
+    cv2.rectangle(img, (100, 80), (139, 160), (180, 30, 40), -1)
+    if not white_half:
+        cv2.rectangle(img, (140, 80), (180, 160), (180, 30, 40), -1)
+    yy, xx = np.mgrid[0:240, 0:320]
+    depth = 1.0 + 0.0004 * yy + 0.0001 * xx  # a table seen at a slant
+    depth[80:161, 100:181] -= 0.06  # the box stands 6 cm above it
+    return img, depth.astype(np.float32)
+
+
+def test_depth_completes_the_mask_of_a_box_as_white_as_the_table():
+    from pix2grasp.datasets.objects import height_above_table
+
+    img, depth = _two_tone_box_on_a_tilted_table()
+    colour, completed = object_mask(img), object_mask(img, depth=depth)
+    assert colour[120, 120] and not colour[120, 165]  # colour sees only the red half
+    assert completed[120, 120] and completed[120, 165] and not completed[200, 40]
+    assert object_shape(completed).centroid == pytest.approx([140.5, 120.5], abs=1.5)
+    height, scatter = height_above_table(depth, ~completed)
+    assert height[120, 160] == pytest.approx(0.06, abs=1e-3) and abs(height[200, 300]) < 1e-3 and scatter < 1e-3
+    # Where depth adds nothing the mask is the colour one, and a missing depth reading is no object.
+    solid_img, solid_depth = _two_tone_box_on_a_tilted_table(white_half=False)
+    assert np.array_equal(object_mask(solid_img, depth=solid_depth), object_mask(solid_img))
+    holed = depth.copy()
+    holed[10:30, 10:30] = 0.0
+    assert np.array_equal(object_mask(img, depth=holed), completed)
+    with pytest.raises(ValueError, match="depth of shape"):
+        object_mask(img, depth=depth[:100])
+
+
 def test_translation_refinement_and_baseline():
     p = translate_to_centroid([10, 10, 0.3, 20, 40], [50, 60])
     assert p[0, :2].tolist() == [50, 60] and p[0, 2] == pytest.approx(0.3)

@@ -171,7 +171,7 @@ def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
     assert state["config"]["opening_p95"] == pytest.approx(np.percentile(train_w, 95), rel=1e-6)
     assert state["config"]["opening_p95"] > state["config"]["median_w"]
     # Exactly the fields named as the pairs' come from them: a recipe does not set them.
-    meta = {"size": 96, "crop": "labels", "crop_size": 150, "style": {"thickness": 3}}
+    meta = {"size": 96, "crop": "labels", "crop_size": 150, "style": {"thickness": 3}, "depth_mask": True}
     before, after = asdict(TrainConfig()), asdict(TrainConfig().with_pairs(meta, 5.0, 9.0, 17.0))
     assert {k for k in before if before[k] != after[k]} == set(PAIRS_FIELDS)
 
@@ -332,8 +332,45 @@ def test_depth_channel_reaches_the_generator(tiny_pairs, tiny_scenes, tmp_path):
     image = next(tiny_scenes.rglob("*r.png"))
     _, _, net = model.prepare(read_rgb(image), read_depth(image.with_name(image.name.replace("r.png", "d.tiff"))))
     assert net.shape == (64, 64, 4) and (net[..., 3] != 128).any()
-    files, _, _, _, (nets,) = model.read_batch([image], None)
+    files, _, _, _, _, (nets,) = model.read_batch([image], None)
     assert np.array_equal(nets[0], net)  # read_batch finds the depth beside the image
+
+
+def test_masks_completed_by_depth_travel_from_the_pairs_to_annotate(tiny_scenes, tmp_path):
+    import json
+    import shutil
+
+    from pix2grasp.datasets.crop import SquareCrop
+    from pix2grasp.datasets.images import read_depth, read_rgb, write_rgb
+    from pix2grasp.datasets.objects import centroid, object_mask
+    from pix2grasp.generators.pix2pix.inference import Pix2PixModel
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
+
+    # The scenes with each object's right half painted table-white: colour alone loses it, depth does not.
+    tree = tmp_path / "white"
+    shutil.copytree(tiny_scenes, tree)
+    for image in sorted((tree / "01").glob("*r.png")):
+        rgb = read_rgb(image)
+        mask = object_mask(rgb)
+        right = mask & (np.arange(rgb.shape[1]) > centroid(mask)[0])
+        rgb[right] = np.median(rgb[~mask], axis=0)
+        write_rgb(image, rgb)
+    make_pairs(tree, tmp_path / "pairs", size=64, crop_size=300, split="object", val_fraction=0.0,
+               progress=False, depth_mask=True)
+    table = pq.read_table(tmp_path / "pairs" / "pairs.parquet")
+    assert json.loads(table.schema.metadata[b"pix2grasp_pairs"])["depth_mask"] is True
+    row = table.slice(0, 1).to_pylist()[0]
+    image = tree / row["image"]
+    rgb, depth = read_rgb(image), read_depth(image.with_name(image.name.replace("r.png", "d.tiff")))
+    box = SquareCrop(row["crop_x0"], row["crop_y0"], row["crop_size"], row["size"])
+    written = PairData(tmp_path / "pairs", "train").mask[0]
+    assert np.array_equal(written, box.apply(object_mask(rgb, depth=depth).astype(np.uint8) * 255))
+    assert (written > 0).sum() > 1.3 * (box.apply(object_mask(rgb).astype(np.uint8)) > 0).sum()
+    train(tmp_path / "pairs", tmp_path / "run", _cfg(), device="cpu", progress=False)
+    model = Pix2PixModel(tmp_path / "run" / "latest.pt", device="cpu")
+    assert model.config.depth_mask and not model.config.depth_channel
+    _, _, depths, _, _, _ = model.read_batch([image], None)
+    assert np.array_equal(depths[0], depth)  # read for the masks alone: the generator takes no depth channel
 
 
 def test_the_grasp_prior_is_drawn_from_the_augmented_mask_and_reaches_the_generator(tiny_pairs, tiny_scenes,

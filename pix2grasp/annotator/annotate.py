@@ -50,9 +50,10 @@ import numpy as np
 import pyarrow as pa
 
 from ..datasets.cornell import GraspSample, image_id_for_image, label_path_for_image, write_cornell_rectangles
+from ..datasets.depth import find_depth
 from ..datasets.files import write_text_atomic
 from ..datasets.geometry import H, THETA, W, X, Y, angle_difference, corners_to_params, params_to_corners
-from ..datasets.images import read_rgb, write_rgb
+from ..datasets.images import read_depth, read_rgb, write_rgb
 from ..datasets.objects import geometric_grasp, object_mask, object_shape
 from ..datasets.problems import InputError, Problems
 from ..datasets.ranking import SUPPORT_WEIGHT, GraspRanker, rank_order
@@ -256,7 +257,7 @@ class Label:
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
                 median_w=None, fallback=None, max_labels=5, mask=None, filled=True,
                 ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT,
-                max_opening: float | None = None, seat: bool = True) -> list[Label]:
+                max_opening: float | None = None, seat: bool = True, depth=None) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -298,6 +299,9 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     seat : bool
         Move each Pix2Pix label whose centre is off its object along its
         opening onto it (:func:`~.routing.seat_on_object`), after ordering.
+    depth : ndarray, shape (H, W), float, optional
+        The image's depth, metres: the object masks found here are completed
+        by it (a model trained on pairs made with ``depth_mask``). None: colour alone.
 
     Returns
     -------
@@ -341,7 +345,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         params = corners_to_params(corners)
         pool = max(max_labels, RANK_POOL) if ranker is not None else max_labels
         for mean, support, score in vote(params, scores)[:pool]:
-            obj = mask if mask is not None else object_mask(image, point=mean[:2])
+            obj = mask if mask is not None else object_mask(image, point=mean[:2], depth=depth)
             shape = object_shape(obj)
             kind, why = route(shape, max_width=max_width)
             do_translate = route_mode == "translate" or (route_mode == "auto" and kind == "regular")
@@ -352,7 +356,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
                                 chance))
             masks.append(obj)
     if fallback == "ranked" or (fallback == "geometric" and not labels):
-        obj = mask if mask is not None else object_mask(image)
+        obj = mask if mask is not None else object_mask(image, depth=depth)
         shape = object_shape(obj)
         if shape is not None:
             p = geometric_grasp(shape, h=h_img or 20.0)  # the baseline: opening = the minor extent + clearance
@@ -485,8 +489,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     t0 = time.perf_counter()
     bar = progress_bar(len(todo), "annotate", "img", enabled=progress)
     for start in range(0, len(todo), batch_size):
-        batch, imgs, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems, depth_dir,
-                                                       scales)
+        batch, imgs, depths, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems,
+                                                               depth_dir, scales)
         # The models share their inputs (load_models checks), so the first one's crops feed them all.
         gens = [(c, m.generate(n, stochastic=samples > 1, seed=seed + k, view=v))
                 for c, n in zip(crops, nets) for m in models for k in range(samples) for v in view_list] if batch else []
@@ -499,7 +503,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
                                  median_w=cfg.median_w and cfg.median_w * to_first, fallback=fallback, ranker=ranker,
                                  support_weight=support_weight,
                                  max_opening=cfg.opening_p95 * to_first if span_limit and cfg.opening_p95 else None,
-                                 seat=seat)
+                                 seat=seat, depth=depths[j] if cfg.depth_mask else None)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()
@@ -509,7 +513,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
                       table=part_path(out / "annotations.parquet", shard))
 
 
-def write_baseline(images, out, *, plate: float) -> int:
+def write_baseline(images, out, *, plate: float, depth_mask: bool = False) -> int:
     """Label images with the geometric baseline alone: the yardstick every model must beat.
 
     Parameters
@@ -520,6 +524,10 @@ def write_baseline(images, out, *, plate: float) -> int:
         Folder for the label files.
     plate : float
         The rectangles' plate size ``h``, image px (a model's training median).
+    depth_mask : bool
+        Complete each object mask by the image's depth where
+        :func:`~pix2grasp.datasets.depth.find_depth` finds it (as a model
+        trained with ``depth_mask`` does).
 
     Returns
     -------
@@ -539,7 +547,8 @@ def write_baseline(images, out, *, plate: float) -> int:
 
     labelled = 0
     for f in map(Path, images):
-        shape = object_shape(object_mask(read_rgb(f)))
+        found = find_depth(f) if depth_mask else None
+        shape = object_shape(object_mask(read_rgb(f), depth=read_depth(found) if found else None))
         if shape is not None:
             write_cornell_sample(out, f.name, params_to_corners(geometric_grasp(shape, h=plate)[None]))
             labelled += 1

@@ -15,6 +15,16 @@ and split into connected components. The component chosen is
 the one containing a given point (a grasp's centre), else the nearest one
 to it, else the best by size and nearness to the image centre; components
 touching the border (table edges, clutter) are a last resort.
+
+Where the image's depth is at hand (Cornell's ``d.tiff``, a D435's aligned
+depth), it completes the mask: what stands above the table by more than
+:data:`MIN_HEIGHT` (or four times the table's own scatter), away from the
+view's border (walls, the floor), joins the colour foreground. A white box on a white table differs from it in height, not in
+colour, and its top strip, where Cornell's grasps close, is otherwise lost.
+The table's surface is a cubic in the pixel coordinates fitted, with
+outliers trimmed, to the pixels the colour step calls table below the top
+quarter of the view (where a wall may stand): a cubic follows a plane seen
+in range images and mild lens distortion.
 """
 
 from __future__ import annotations
@@ -26,16 +36,80 @@ import numpy as np
 
 from .geometry import wrap_angle
 
-__all__ = ["ObjectShape", "object_mask", "object_shape", "centroid", "geometric_grasp", "grasp_prior"]
+__all__ = ["ObjectShape", "object_mask", "height_above_table", "object_shape", "centroid", "geometric_grasp",
+           "grasp_prior"]
 
 
 #: Weight of the lightness difference in the colour distance: shadows change lightness, not hue.
 LIGHTNESS_WEIGHT = 0.3
 #: Hysteresis: pixels above this share of Otsu's threshold join a component that crosses it.
 GROW_FRACTION = 0.6
+#: Height above the table from which depth calls a pixel object, m (more where the table's depth scatters more).
+MIN_HEIGHT = 0.01
 
 
-def _foreground(image: np.ndarray) -> np.ndarray:
+#: The exponents (i, j) of the table surface's monomials x**i * y**j: a cubic, ten coefficients.
+_CUBIC = [(i, j) for i in range(4) for j in range(4 - i)]
+
+
+def height_above_table(depth: np.ndarray, table: np.ndarray) -> tuple[np.ndarray, float]:
+    """Each pixel's height above the table's surface, from depth.
+
+    Parameters
+    ----------
+    depth : ndarray, shape (H, W), float
+        Metres from the camera; 0 or NaN where the sensor saw nothing.
+    table : ndarray, shape (H, W), bool
+        Pixels that are likely table (the colour step's background); the
+        surface is fitted to those below the top quarter of the view.
+
+    Returns
+    -------
+    height : ndarray, shape (H, W), float32
+        Metres above the fitted surface (NaN where depth is missing); all NaN
+        when too few table pixels have depth.
+    scatter : float
+        The robust standard deviation of the table pixels about the surface, m.
+
+    Examples
+    --------
+    >>> depth = np.full((60, 80), 1.0); depth[20:40, 30:50] = 0.95
+    >>> h, s = height_above_table(depth, depth > 0.99)
+    >>> round(float(h[30, 40]), 3), bool(abs(h[5, 5]) < 1e-6)
+    (0.05, True)
+    """
+    h, w = depth.shape
+    valid = np.isfinite(depth) & (depth > 0)
+    fit = np.zeros((h, w), bool)
+    fit[h // 4 :: 3, ::3] = True  # every third pixel below the top quarter is plenty for ten coefficients
+    ys, xs = np.nonzero(fit & valid & table)
+    # Powers 0-3 of the centred, scaled coordinates: per column (x) and per row (y), so the surface over the whole
+    # view is one (H, 4) x (4, 4) x (4, W) product.
+    col_powers = ((np.arange(w) - w / 2) / w)[:, None] ** np.arange(4)
+    row_powers = ((np.arange(h) - h / 2) / h)[:, None] ** np.arange(4)
+    basis = np.stack([col_powers[xs, i] * row_powers[ys, j] for i, j in _CUBIC], axis=-1)
+    z = depth[ys, xs].astype(np.float64)
+    keep = np.ones(len(z), bool)
+    for _ in range(8):  # refit without the points beyond three scatters (objects the colour step missed)
+        if keep.sum() < 10 * len(_CUBIC):
+            return np.full((h, w), np.nan, np.float32), float("inf")
+        a = basis[keep]
+        coef = np.linalg.solve(a.T @ a, a.T @ z[keep])  # the normal equations: ten unknowns, well scaled
+        residual = z - basis @ coef
+        scatter = 1.4826 * float(np.median(np.abs(residual[keep]))) + 1e-4
+        trimmed = keep & (np.abs(residual) < 3 * scatter)
+        if np.array_equal(trimmed, keep):
+            break
+        keep = trimmed
+    grid = np.zeros((4, 4))
+    for (i, j), c in zip(_CUBIC, coef):
+        grid[j, i] = c
+    surface = row_powers @ grid @ col_powers.T
+    height = np.where(valid, surface - depth, np.nan).astype(np.float32)
+    return height, scatter
+
+
+def _foreground(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
     lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB).astype(np.float32)
     h, w = lab.shape[:2]
     # The table dominates the middle of the view (the object is small), not its border (floor, walls):
@@ -50,19 +124,32 @@ def _foreground(image: np.ndarray) -> np.ndarray:
     thr *= top / 255.0
     # A near-uniform image (no object) gives a meaningless Otsu split: demand real contrast.
     if thr < 6.0:
-        return np.zeros((h, w), np.uint8)
-    # Otsu splits a two-tone object (a printed box, a dark rim on a light body) inside itself; the
-    # weaker half joins where it touches the stronger.
-    n, parts = cv2.connectedComponents((dist > max(GROW_FRACTION * thr, 6.0)).astype(np.uint8), connectivity=8)
-    keep = np.zeros(n, bool)
-    keep[parts[dist > thr]] = True
-    keep[0] = False
-    fg = keep[parts].astype(np.uint8)
+        fg = np.zeros((h, w), np.uint8)
+    else:
+        # Otsu splits a two-tone object (a printed box, a dark rim on a light body) inside itself; the
+        # weaker half joins where it touches the stronger.
+        n, parts = cv2.connectedComponents((dist > max(GROW_FRACTION * thr, 6.0)).astype(np.uint8), connectivity=8)
+        keep = np.zeros(n, bool)
+        keep[parts[dist > thr]] = True
+        keep[0] = False
+        fg = keep[parts].astype(np.uint8)
+    if depth is not None:
+        height, scatter = height_above_table(depth, fg == 0)
+        with np.errstate(invalid="ignore"):
+            raised = (height > max(MIN_HEIGHT, 4 * scatter)).astype(np.uint8)
+        # A wall behind the table or the floor below its edge also departs from the table's surface; they reach
+        # the view's border, where an object standing on the table does not (one that merges with them is left
+        # to colour alone).
+        n, parts, stats, _ = cv2.connectedComponentsWithStats(raised, connectivity=8)
+        x0, y0 = stats[:, cv2.CC_STAT_LEFT], stats[:, cv2.CC_STAT_TOP]
+        inside = (x0 > 0) & (y0 > 0) & (x0 + stats[:, cv2.CC_STAT_WIDTH] < w) & (y0 + stats[:, cv2.CC_STAT_HEIGHT] < h)
+        inside[0] = False
+        fg |= inside[parts].astype(np.uint8)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     return cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
 
 
-def object_mask(image: np.ndarray, point=None, min_area: int = 30) -> np.ndarray:
+def object_mask(image: np.ndarray, point=None, min_area: int = 30, depth: np.ndarray | None = None) -> np.ndarray:
     """Boolean mask of the object in an RGB image.
 
     Parameters
@@ -72,6 +159,9 @@ def object_mask(image: np.ndarray, point=None, min_area: int = 30) -> np.ndarray
         A pixel the object should contain (e.g. a grasp centre), pixel-corner coordinates.
     min_area : int
         Smaller components are ignored, px.
+    depth : ndarray, shape (H, W), float, optional
+        The image's depth, metres, aligned with it: what stands above the
+        table joins the mask (:func:`height_above_table`). None: colour alone.
 
     Returns
     -------
@@ -90,7 +180,9 @@ def object_mask(image: np.ndarray, point=None, min_area: int = 30) -> np.ndarray
     >>> bool(m[40:60, 30:70].all()), int(m.sum())
     (True, 912)
     """
-    fg = _foreground(np.ascontiguousarray(image))
+    if depth is not None and depth.shape != image.shape[:2]:
+        raise ValueError(f"depth of shape {depth.shape} for an image of {image.shape[:2]}")
+    fg = _foreground(np.ascontiguousarray(image), depth)
     n, labels, stats, cents = cv2.connectedComponentsWithStats(fg, connectivity=8)
     if n <= 1:
         return np.zeros(fg.shape, dtype=bool)

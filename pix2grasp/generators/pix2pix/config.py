@@ -39,7 +39,7 @@ REFINES = ("fixed", "measured", "none")
 #: How the voted rectangles of an image are ordered: by a ranker fitted on the training labels, or by votes alone.
 RANKS = ("learned", "votes")
 #: The fields :meth:`TrainConfig.with_pairs` takes from a pairs folder and its training rectangles, not a recipe.
-PAIRS_FIELDS = ("size", "crop", "crop_size", "style", "median_h", "median_w", "opening_p95")
+PAIRS_FIELDS = ("size", "crop", "crop_size", "style", "median_h", "median_w", "opening_p95", "depth_mask")
 #: The recipe fields: what ``--paper`` sets and an explicit flag must not contradict.
 RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "moment_weight", "best_of", "lambda_l1", "refine", "rank")
 #: The paper's values of the recipe fields.
@@ -150,6 +150,8 @@ class TrainConfig:
     median_w: float = _opt(0.0, "Median opening of the training rectangles in the crop, px.")
     opening_p95: float = _opt(0.0, "95th percentile of the training rectangles' openings in the crop, px: the widest "
                                    "the jaws are taken to open (annotate's --span-limit). 0: unknown, no limit.")
+    depth_mask: bool = _opt(False, "The pairs' object masks were completed by depth (from the pairs: pairs "
+                                   "--depth-mask); annotate completes its masks by depth alike where it finds it.")
 
     @classmethod
     def paper(cls, **kw) -> "TrainConfig":
@@ -209,4 +211,4 @@ class TrainConfig:
         """This config with the :data:`PAIRS_FIELDS` of a pairs folder and its training rectangles."""
         return replace(self, size=int(meta["size"]), crop=meta["crop"], crop_size=int(meta["crop_size"]),
                        style=meta["style"], median_h=float(median_h), median_w=float(median_w),
-                       opening_p95=float(opening_p95))
+                       opening_p95=float(opening_p95), depth_mask=bool(meta.get("depth_mask", False)))

@@ -109,18 +109,20 @@ class Pix2PixModel:
     def read_batch(self, files, problems: Problems, depth_dir=None, scales=(1.0,)):
         """Read and prepare images; unreadable files are reported and left out.
 
-        A model with a depth channel reads each image's depth where
+        A model with a depth channel, or trained on masks completed by depth
+        (``depth_mask``), reads each image's depth where
         :func:`~pix2grasp.datasets.depth.find_depth` finds it (in ``depth_dir`` first).
         Each image is cropped once per scale (see :meth:`crop`); its object mask is found once.
 
         Returns
         -------
-        files, images : lists of equal length
-            The readable files and their images.
+        files, images, depths : lists of equal length
+            The readable files, their images and their depths (metres; None
+            where the model takes none or the image has none).
         crops, inputs, net_inputs : lists, one per scale, each of one item per readable file
             The crops, the cropped RGB inputs and the network inputs.
         """
-        kept, images = [], []
+        kept, images, depths = [], [], []
         crops, inputs, nets = ([[] for _ in scales] for _ in range(3))
         cfg = self.config
         for f in files:
@@ -130,18 +132,20 @@ class Pix2PixModel:
                 problems.add_error(err, kind="unreadable images")
                 continue
             depth = None
-            if cfg.depth_channel:
+            if cfg.depth_channel or cfg.depth_mask:
                 found = find_depth(f, depth_dir)
                 depth = read_depth(found) if found else None
             kept.append(f)
             images.append(img)
-            whole = object_mask(img) if cfg.crop != "center" or cfg.mask_channel or cfg.prior_channel else None
+            depths.append(depth)
+            whole = (object_mask(img, depth=depth if cfg.depth_mask else None)
+                     if cfg.crop != "center" or cfg.mask_channel or cfg.prior_channel else None)
             for k, scale in enumerate(scales):
                 c, a, net = self.prepare(img, depth, scale, whole)
                 crops[k].append(c)
                 inputs[k].append(a)
                 nets[k].append(net)
-        return kept, images, crops, inputs, nets
+        return kept, images, depths, crops, inputs, nets
 
     @torch.no_grad()
     def generate(self, net_inputs: list[np.ndarray], stochastic: bool = False, seed: int = 0,
@@ -245,7 +249,7 @@ def generate_folder(checkpoint, images, out, *, batch_size: int = 8, device: str
     n_samples = samples if stochastic else 1
     bar = progress_bar(len(files), "generate", "img", enabled=progress)
     for start in range(0, len(files), batch_size):
-        batch, _, (crops,), (inputs,), (nets,) = model.read_batch(files[start : start + batch_size], problems)
+        batch, _, _, (crops,), (inputs,), (nets,) = model.read_batch(files[start : start + batch_size], problems)
         outputs = [(k, v) for k in range(n_samples) for v in view_list]
         for n, (k, v) in enumerate(outputs):
             fakes = model.generate(nets, stochastic, seed + k, view=v) if nets else []

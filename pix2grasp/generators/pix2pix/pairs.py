@@ -8,7 +8,10 @@ readable by the reference pytorch-CycleGAN-and-pix2pix code unchanged;
 box, ``OUT/masks/`` holds the object mask of every A and ``OUT/depth/`` the
 depth channel of every A whose image has depth
 (:func:`~pix2grasp.datasets.depth.depth_channel`); both are optional extra
-input channels.
+input channels. With ``depth_mask`` the object masks are completed by the
+image's depth where it has one (:func:`~pix2grasp.datasets.objects.object_mask`),
+and the pairs' metadata says so, so that a model trained on them finds its
+masks alike at annotation.
 
 Crop policies:
 
@@ -120,7 +123,7 @@ def nearest_to_centre(corners: np.ndarray) -> int:
 def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size: int = 300,
                style: RectangleStyle = RectangleStyle(), targets: str = "all", split: str = "image",
                val_fraction: float = 0.1, test_fraction: float = 0.0, seed: int = 0, problems: Problems | None = None,
-               progress: bool = True) -> dict:
+               progress: bool = True, depth_mask: bool = False) -> dict:
     """Write Pix2Pix pairs for every positive rectangle of a dataset.
 
     Parameters
@@ -142,6 +145,9 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
     val_fraction, test_fraction : float
     seed : int
         Seed of the split.
+    depth_mask : bool
+        Complete each image's object mask (crop placement, the mask channel,
+        the ranker's masks) by its depth where it has one.
 
     Returns
     -------
@@ -177,11 +183,11 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
         except InputError as err:
             problems.add_error(err, kind="unreadable images")
             continue
-        rows += _write_pairs(out, part, s, image, crop, crop_size, size, style, targets)
+        rows += _write_pairs(out, part, s, image, crop, crop_size, size, style, targets, depth_mask)
     if not rows:
         raise InputError(dataset, "no readable images to make pairs from")
     meta = {"root": str(Path(samples[0].root).resolve()), "crop": crop, "crop_size": crop_size, "size": size,
-            "style": style.to_dict(), "targets": targets, "split": split, "seed": seed}
+            "style": style.to_dict(), "targets": targets, "split": split, "seed": seed, "depth_mask": depth_mask}
     table = pa.Table.from_pylist(rows).replace_schema_metadata({"pix2grasp_pairs": json.dumps(meta)})
     write_table(out / "pairs.parquet", table, kind="pairs")
     return {"pairs": {p: int(sum(r["split"] == p for r in rows)) for p in ("train", "val", "test")},
@@ -191,14 +197,15 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
 
 
 def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_size: int, size: int,
-                 style: RectangleStyle, targets: str) -> list[dict]:
+                 style: RectangleStyle, targets: str, depth_mask: bool) -> list[dict]:
     """The aligned A|B pairs and object masks of one image into ``out/part``; their manifest rows."""
-    whole = object_mask(image)
+    depth_file = find_depth(s.image_path, recorded=s.root / s.depth if s.depth else None)
+    metres = read_depth(depth_file) if depth_file else None
+    whole = object_mask(image, depth=metres if depth_mask else None)
     box = crop_for(image, crop, crop_size, size, s.positives, mask=whole)
     a = box.apply(image)
     mask = box.apply(whole.astype(np.uint8) * 255)
-    depth_file = find_depth(s.image_path, recorded=s.root / s.depth if s.depth else None)
-    depth = depth_channel(read_depth(depth_file), box) if depth_file else None
+    depth = depth_channel(metres, box) if metres is not None else None
     chosen = range(len(s.positives)) if targets == "all" else [nearest_to_centre(s.positives)]
     rows = []
     for k in chosen:
