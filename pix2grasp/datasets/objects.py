@@ -19,8 +19,9 @@ touching the border (table edges, clutter) are a last resort.
 Where the image's depth is at hand (Cornell's ``d.tiff``, a D435's aligned
 depth), it completes the mask: what stands above the table by more than
 :data:`MIN_HEIGHT` (or four times the table's own scatter), away from the
-view's border (walls, the floor), joins the colour foreground. A white box on a white table differs from it in height, not in
-colour, and its top strip, where Cornell's grasps close, is otherwise lost.
+view's border (walls, the floor), joins the colour foreground. A white box
+on a white table differs from it in height, not in colour, and its top
+strip, where Cornell's grasps close, is otherwise lost.
 The table's surface is a cubic in the pixel coordinates fitted, with
 outliers trimmed, to the pixels the colour step calls table below the top
 quarter of the view (where a wall may stand): a cubic follows a plane seen
@@ -109,6 +110,13 @@ def height_above_table(depth: np.ndarray, table: np.ndarray) -> tuple[np.ndarray
     return height, scatter
 
 
+def _touches_border(stats: np.ndarray, h: int, w: int) -> np.ndarray:
+    """Which components of ``cv2.connectedComponentsWithStats`` (its ``stats`` rows) reach the view's border."""
+    x0, y0 = stats[:, cv2.CC_STAT_LEFT], stats[:, cv2.CC_STAT_TOP]
+    x1, y1 = x0 + stats[:, cv2.CC_STAT_WIDTH], y0 + stats[:, cv2.CC_STAT_HEIGHT]
+    return (x0 <= 0) | (y0 <= 0) | (x1 >= w) | (y1 >= h)
+
+
 def _foreground(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
     lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB).astype(np.float32)
     h, w = lab.shape[:2]
@@ -140,9 +148,8 @@ def _foreground(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndarra
         # A wall behind the table or the floor below its edge also departs from the table's surface; they reach
         # the view's border, where an object standing on the table does not (one that merges with them is left
         # to colour alone).
-        n, parts, stats, _ = cv2.connectedComponentsWithStats(raised, connectivity=8)
-        x0, y0 = stats[:, cv2.CC_STAT_LEFT], stats[:, cv2.CC_STAT_TOP]
-        inside = (x0 > 0) & (y0 > 0) & (x0 + stats[:, cv2.CC_STAT_WIDTH] < w) & (y0 + stats[:, cv2.CC_STAT_HEIGHT] < h)
+        _, parts, stats, _ = cv2.connectedComponentsWithStats(raised, connectivity=8)
+        inside = ~_touches_border(stats, h, w)
         inside[0] = False
         fg |= inside[parts].astype(np.uint8)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
@@ -191,9 +198,7 @@ def object_mask(image: np.ndarray, point=None, min_area: int = 30, depth: np.nda
     ok = areas >= min_area
     if not ok.any():
         return np.zeros(fg.shape, dtype=bool)
-    x0, y0 = stats[1:, cv2.CC_STAT_LEFT], stats[1:, cv2.CC_STAT_TOP]
-    x1, y1 = x0 + stats[1:, cv2.CC_STAT_WIDTH], y0 + stats[1:, cv2.CC_STAT_HEIGHT]
-    touches = (x0 <= 0) | (y0 <= 0) | (x1 >= w) | (y1 >= h)
+    touches = _touches_border(stats[1:], h, w)
     if point is not None:
         px = int(np.clip(np.floor(point[0]), 0, w - 1))
         py = int(np.clip(np.floor(point[1]), 0, h - 1))
