@@ -322,6 +322,10 @@ RECIPES = {
     # baseline follow the model): the white cereal box's top strip, where its grasps close, is table-white.
     **{name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
        for name, recipe in _readme_recipe_sets(" depth mask").items()},
+    # ... and each translated label moved to the centroid of its object's top, where it stands highest (annotate
+    # --translate-to top): the depth-mask rows' runs, no training of their own.
+    **{name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
+       for name, recipe in _readme_recipe_sets(" depth mask top", annotate=dict(translate_to="top")).items()},
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),

@@ -172,6 +172,45 @@ def test_auto_leaves_an_object_wider_than_the_jaws_open_where_the_generator_put_
     assert first(None).route == "translate"
 
 
+def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(tiny_model, tiny_scenes):
+    from pix2grasp.datasets.images import read_rgb
+    from pix2grasp.datasets.objects import centroid, object_mask, table_height, top_centroid
+    from pix2grasp.generators.pix2pix.inference import Pix2PixModel
+
+    img = np.full((240, 320, 3), 226, np.uint8)
+    img[100:140, 120:200] = (150, 30, 40)
+    yy, xx = np.mgrid[0:240, 0:320]
+    depth = (1.0 + 0.0004 * yy + 0.0001 * xx).astype(np.float32)  # a slanted table
+    depth[100:112, 120:200] -= 0.05  # the top, 5 cm up, then the side face down to the table
+    depth[112:140, 120:200] -= np.linspace(0.03, 0.0, 28, dtype=np.float32)[:, None]
+    height = table_height(img, depth)
+    assert height[105, 150] == pytest.approx(0.05, abs=1e-3) and abs(height[200, 40]) < 1e-3
+    mask = object_mask(img)
+    assert top_centroid(mask, height) == pytest.approx([160.5, 106.5], abs=1.0)
+    assert top_centroid(mask, np.zeros(mask.shape)) is None  # nothing above the table: no top
+    assert top_centroid(mask, np.full(mask.shape, np.nan)) is None  # no depth: no top
+    crop = SquareCrop.centred((160, 120), 200, 128)
+    style = RectangleStyle()
+    drawn = [draw_rectangles(crop.apply(img), crop.to_crop(params_to_corners([135, 112, np.pi / 2, 14, 56])), style)]
+
+    def first(**kw):
+        return next(x for x in label_image(img, drawn, style, crop, refine_mode="none", **kw) if x.ok)
+
+    assert first().params[:2] == pytest.approx(centroid(mask), abs=1.5)
+    on_top = first(height=height)
+    assert on_top.route == "translate" and on_top.params[:2] == pytest.approx([160.5, 106.5], abs=1.5)
+    assert first(height=height, route_mode="keep").params[:2] == pytest.approx([135, 112], abs=1.5)
+    # annotate reads the depth it needs even for a model that takes none, and names a bad target.
+    model = Pix2PixModel(tiny_model, device="cpu")
+    image = sorted((tiny_scenes / "01").glob("*r.png"))[0]
+    assert not model.config.depth_mask and not model.config.depth_channel
+    assert model.read_batch([image], None)[2] == [None]
+    read = model.read_batch([image], None, with_depth=True)[2][0]
+    assert read is not None and read.shape == read_rgb(image).shape[:2]
+    with pytest.raises(ValueError, match="translate_to must be one of centroid, top"):
+        annotate(tiny_model, tiny_scenes / "01", "unused", translate_to="middle")
+
+
 def test_a_label_drawn_in_a_ring_s_hole_is_seated_on_the_rim_along_its_opening():
     img = np.full((240, 320, 3), 226, np.uint8)
     img[80:160, 120:200] = (150, 30, 40)

@@ -54,14 +54,14 @@ from ..datasets.depth import find_depth
 from ..datasets.files import write_text_atomic
 from ..datasets.geometry import H, THETA, W, X, Y, angle_difference, corners_to_params, params_to_corners
 from ..datasets.images import read_depth, read_rgb, write_rgb
-from ..datasets.objects import geometric_grasp, object_mask, object_shape
+from ..datasets.objects import geometric_grasp, object_mask, object_shape, table_height, top_centroid
 from ..datasets.problems import InputError, Problems
 from ..datasets.ranking import SUPPORT_WEIGHT, GraspRanker, rank_order
 from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_shard, write_table
 from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entry
 from ..generators.pix2pix.config import SCALES
 from .extraction import extract_pose
-from .routing import ROUTES, refine, route, seat_on_object, translate_to_centroid
+from .routing import ROUTES, TRANSLATE_TARGETS, refine, route, seat_on_object, translate_to_centroid
 
 __all__ = ["Label", "extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image",
            "write_baseline", "RANK_POOL", "FALLBACKS"]
@@ -257,7 +257,7 @@ class Label:
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
                 median_w=None, fallback=None, max_labels=5, mask=None, filled=True,
                 ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT,
-                max_opening: float | None = None, seat: bool = True, depth=None) -> list[Label]:
+                max_opening: float | None = None, seat: bool = True, depth=None, height=None) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -302,6 +302,12 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     depth : ndarray, shape (H, W), float, optional
         The image's depth, metres: the object masks found here are completed
         by it (a model trained on pairs made with ``depth_mask``). None: colour alone.
+    height : ndarray, shape (H, W), float, optional
+        The image's height above the table, metres
+        (:func:`~pix2grasp.datasets.objects.table_height`): a translated label
+        moves to the centroid of its object's top
+        (:func:`~pix2grasp.datasets.objects.top_centroid`) where it has one.
+        None: to the centroid of the whole mask.
 
     Returns
     -------
@@ -349,7 +355,11 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
             shape = object_shape(obj)
             kind, why = route(shape, max_width=max_width)
             do_translate = route_mode == "translate" or (route_mode == "auto" and kind == "regular")
-            p = translate_to_centroid(mean, shape.centroid) if do_translate and shape is not None else mean[None]
+            target = shape.centroid if shape is not None else None
+            if do_translate and height is not None:
+                top = top_centroid(obj, height)
+                target = top if top is not None else target
+            p = translate_to_centroid(mean, target) if do_translate and target is not None else mean[None]
             p = refine(p, refine_mode, h_img, w_img if refine_mode == "fixed" else None, obj)[0]
             chance = float(ranker.score(p[None], obj, shape)[0]) if ranker is not None and shape is not None else np.nan
             labels.append(Label(p, "ok", score, "pix2pix", "translate" if do_translate else "keep", why, support, mean,
@@ -377,7 +387,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
-             span_limit: bool = True, seat: bool = True, overlays: bool = False,
+             span_limit: bool = True, seat: bool = True, translate_to: str = "centroid", overlays: bool = False,
              shard: tuple[int, int] = (0, 1), fallback: str | None = "auto", device: str = "auto",
              batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
              progress: bool = True) -> dict:
@@ -437,6 +447,11 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
         Move a label drawn with its centre off its object along its opening
         onto it (:func:`~.routing.seat_on_object`); the label's ``seat_shift``
         column says how far, px.
+    translate_to : {'centroid', 'top'}
+        Where a translated label moves: the object's centroid (the paper's
+        eq. 10), or, for an image with depth beside it, the centroid of the
+        object's top (:func:`~pix2grasp.datasets.objects.top_centroid`;
+        without depth, the centroid).
     fallback : {'auto', None, 'geometric', 'ranked'}
         See :func:`label_image`; ``ranked`` needs the model's ranker. ``auto``
         (the default): ``ranked`` where the labels are ordered by the model's
@@ -463,6 +478,9 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     from ..generators.pix2pix.inference import load_models
     from ..generators.pix2pix.views import first_views
 
+    if translate_to not in TRANSLATE_TARGETS:
+        raise ValueError(f"translate_to must be one of {', '.join(TRANSLATE_TARGETS)}, got {translate_to!r}")
+    top = translate_to == "top"
     view_list = first_views(views)
     if samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
@@ -490,7 +508,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     bar = progress_bar(len(todo), "annotate", "img", enabled=progress)
     for start in range(0, len(todo), batch_size):
         batch, imgs, depths, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems,
-                                                               depth_dir, scales)
+                                                               depth_dir, scales, with_depth=translate_to == "top")
         # The models share their inputs (load_models checks), so the first one's crops feed them all.
         gens = [(c, m.generate(n, stochastic=samples > 1, seed=seed + k, view=v))
                 for c, n in zip(crops, nets) for m in models for k in range(samples) for v in view_list] if batch else []
@@ -503,7 +521,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
                                  median_w=cfg.median_w and cfg.median_w * to_first, fallback=fallback, ranker=ranker,
                                  support_weight=support_weight,
                                  max_opening=cfg.opening_p95 * to_first if span_limit and cfg.opening_p95 else None,
-                                 seat=seat, depth=depths[j] if cfg.depth_mask else None)
+                                 seat=seat, depth=depths[j] if cfg.depth_mask else None,
+                                 height=table_height(img, depths[j]) if depths[j] is not None and top else None)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()

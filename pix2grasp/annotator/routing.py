@@ -29,6 +29,12 @@ stretch; angle and size are kept, and a label already on the object, or whose
 line meets none of it, stays. ``annotate`` seats its labels after ordering
 them: the ranker and the votes judge what the generator drew, the seat
 corrects where the chosen label lands.
+
+**The top.** Where depth is beside the image, ``annotate --translate-to top``
+moves a regular object's label to the centroid of its top
+(:func:`~pix2grasp.datasets.objects.top_centroid`) rather than of its whole
+mask: a box lying on its side shows a side face below its top, the mask's
+centroid falls on that face, and the jaws close across the top.
 """
 
 from __future__ import annotations
@@ -39,9 +45,11 @@ from ..datasets.geometry import H, THETA, W
 from ..datasets.objects import ObjectShape
 from ..generators.pix2pix.config import REFINES
 
-__all__ = ["route", "translate_to_centroid", "seat_on_object", "refine", "ROUTES"]
+__all__ = ["route", "translate_to_centroid", "seat_on_object", "refine", "ROUTES", "TRANSLATE_TARGETS"]
 
 ROUTES = ("auto", "translate", "keep")
+#: Where a translated label moves: the object's centroid, or its top's (with depth).
+TRANSLATE_TARGETS = ("centroid", "top")
 
 
 def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fraction: float = 0.02,

@@ -26,6 +26,11 @@ The table's surface is a cubic in the pixel coordinates fitted, with
 outliers trimmed, to the pixels the colour step calls table below the top
 quarter of the view (where a wall may stand): a cubic follows a plane seen
 in range images and mild lens distortion.
+
+The same height says where an object's *top* is (:func:`top_centroid`):
+a parallel gripper coming from above closes on what stands highest, and a
+box lying on its side shows a side face below its top, over which its
+mask's centroid may fall.
 """
 
 from __future__ import annotations
@@ -37,8 +42,8 @@ import numpy as np
 
 from .geometry import wrap_angle
 
-__all__ = ["ObjectShape", "object_mask", "height_above_table", "object_shape", "centroid", "geometric_grasp",
-           "grasp_prior"]
+__all__ = ["ObjectShape", "object_mask", "height_above_table", "table_height", "top_centroid", "object_shape",
+           "centroid", "geometric_grasp", "grasp_prior"]
 
 
 #: Weight of the lightness difference in the colour distance: shadows change lightness, not hue.
@@ -47,6 +52,8 @@ LIGHTNESS_WEIGHT = 0.3
 GROW_FRACTION = 0.6
 #: Height above the table from which depth calls a pixel object, m (more where the table's depth scatters more).
 MIN_HEIGHT = 0.01
+#: An object's top: its pixels at least this share of its height (the 95th percentile of its pixels' heights).
+TOP_SHARE = 0.75
 
 
 #: The exponents (i, j) of the table surface's monomials x**i * y**j: a cubic, ten coefficients.
@@ -117,7 +124,8 @@ def _touches_border(stats: np.ndarray, h: int, w: int) -> np.ndarray:
     return (x0 <= 0) | (y0 <= 0) | (x1 >= w) | (y1 >= h)
 
 
-def _foreground(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
+def _colour_foreground(image: np.ndarray) -> np.ndarray:
+    """The pixels whose colour stands out from the table's, uint8 0/1, before any cleaning."""
     lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB).astype(np.float32)
     h, w = lab.shape[:2]
     # The table dominates the middle of the view (the object is small), not its border (floor, walls):
@@ -141,6 +149,12 @@ def _foreground(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndarra
         keep[parts[dist > thr]] = True
         keep[0] = False
         fg = keep[parts].astype(np.uint8)
+    return fg
+
+
+def _foreground(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
+    fg = _colour_foreground(image)
+    h, w = fg.shape
     if depth is not None:
         height, scatter = height_above_table(depth, fg == 0)
         with np.errstate(invalid="ignore"):
@@ -154,6 +168,78 @@ def _foreground(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndarra
         fg |= inside[parts].astype(np.uint8)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     return cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+
+
+def table_height(image: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """Each pixel's height above the table in an RGB image and its depth.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3), uint8
+    depth : ndarray, shape (H, W), float
+        Metres from the camera, aligned with ``image``; 0 or NaN where the sensor saw nothing.
+
+    Returns
+    -------
+    height : ndarray, shape (H, W), float32
+        Metres above the table's surface, fitted (:func:`height_above_table`)
+        to the pixels whose colour is the table's, as :func:`object_mask` fits it.
+
+    Examples
+    --------
+    >>> img = np.full((60, 80, 3), 230, np.uint8); img[20:40, 30:50] = (200, 30, 30)
+    >>> depth = np.full((60, 80), 1.0); depth[20:40, 30:50] = 0.95
+    >>> round(float(table_height(img, depth)[30, 40]), 3)
+    0.05
+    """
+    if depth.shape != image.shape[:2]:
+        raise ValueError(f"depth of shape {depth.shape} for an image of {image.shape[:2]}")
+    return height_above_table(depth, _colour_foreground(np.ascontiguousarray(image)) == 0)[0]
+
+
+def top_centroid(mask: np.ndarray, height: np.ndarray, share: float = TOP_SHARE, min_area: int = 30):
+    """Centroid of an object's top: its pixels standing at least ``share`` of its height.
+
+    Parameters
+    ----------
+    mask : ndarray, shape (H, W), bool
+        The object.
+    height : ndarray, shape (H, W), float
+        Metres above the table (:func:`table_height`); NaN where unknown.
+    share : float
+        The top is the object's pixels at least ``share`` times its height,
+        the 95th percentile of its pixels' heights (robust to a few spikes).
+    min_area : int
+        Fewer known heights, or a smaller top, px: no top (None).
+
+    Returns
+    -------
+    centre : ndarray, shape (2,), float64, or None
+        ``(c_x, c_y)``, px, pixel-corner coordinates (eq. 10 over the top's
+        pixels); None where the object's height is unknown or not above the table.
+
+    References
+    ----------
+    The paper's eq. 10 (the Pose Translation module's centroid), taken over the
+    object's top rather than its whole mask: not in the paper.
+
+    Examples
+    --------
+    >>> mask = np.zeros((60, 80), bool); mask[10:50, 20:60] = True  # a box lying on its side:
+    >>> height = np.zeros((60, 80)); height[10:20, 20:60] = 0.06     # its top, 6 cm up,
+    >>> height[20:50, 20:60] = np.linspace(0.05, 0.0, 30)[:, None]   # then a side face down to the table
+    >>> top_centroid(mask, height).round(1).tolist(), centroid(mask).round(1).tolist()  # top: rows 10 to 22
+    ([40.0, 16.5], [40.0, 30.0])
+    """
+    known = mask & np.isfinite(height)
+    if known.sum() < min_area:
+        return None
+    tallest = float(np.percentile(height[known], 95))
+    if tallest <= 0:
+        return None
+    with np.errstate(invalid="ignore"):
+        top = known & (height >= share * tallest)
+    return centroid(top) if top.sum() >= min_area else None
 
 
 def object_mask(image: np.ndarray, point=None, min_area: int = 30, depth: np.ndarray | None = None) -> np.ndarray:

@@ -106,19 +106,20 @@ class Pix2PixModel:
                            grasp_prior(cropped) if c.prior_channel else None)
         return crop, a, net
 
-    def read_batch(self, files, problems: Problems, depth_dir=None, scales=(1.0,)):
+    def read_batch(self, files, problems: Problems, depth_dir=None, scales=(1.0,), with_depth: bool = False):
         """Read and prepare images; unreadable files are reported and left out.
 
         A model with a depth channel, or trained on masks completed by depth
         (``depth_mask``), reads each image's depth where
-        :func:`~pix2grasp.datasets.depth.find_depth` finds it (in ``depth_dir`` first).
+        :func:`~pix2grasp.datasets.depth.find_depth` finds it (in ``depth_dir`` first);
+        so does any model with ``with_depth`` (for the annotator's use).
         Each image is cropped once per scale (see :meth:`crop`); its object mask is found once.
 
         Returns
         -------
         files, images, depths : lists of equal length
             The readable files, their images and their depths (metres; None
-            where the model takes none or the image has none).
+            where neither the model nor ``with_depth`` asks for it, or the image has none).
         crops, inputs, net_inputs : lists, one per scale, each of one item per readable file
             The crops, the cropped RGB inputs and the network inputs.
         """
@@ -132,7 +133,7 @@ class Pix2PixModel:
                 problems.add_error(err, kind="unreadable images")
                 continue
             depth = None
-            if cfg.depth_channel or cfg.depth_mask:
+            if with_depth or cfg.depth_channel or cfg.depth_mask:
                 found = find_depth(f, depth_dir)
                 depth = read_depth(found) if found else None
             kept.append(f)
