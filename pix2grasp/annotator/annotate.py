@@ -480,7 +480,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
 
     if translate_to not in TRANSLATE_TARGETS:
         raise ValueError(f"translate_to must be one of {', '.join(TRANSLATE_TARGETS)}, got {translate_to!r}")
-    top = translate_to == "top"
+    to_top = translate_to == "top"
     view_list = first_views(views)
     if samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
@@ -508,7 +508,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     bar = progress_bar(len(todo), "annotate", "img", enabled=progress)
     for start in range(0, len(todo), batch_size):
         batch, imgs, depths, crops, _, nets = model.read_batch(todo[start : start + batch_size], problems,
-                                                               depth_dir, scales, with_depth=translate_to == "top")
+                                                               depth_dir, scales, with_depth=to_top)
         # The models share their inputs (load_models checks), so the first one's crops feed them all.
         gens = [(c, m.generate(n, stochastic=samples > 1, seed=seed + k, view=v))
                 for c, n in zip(crops, nets) for m in models for k in range(samples) for v in view_list] if batch else []
@@ -522,7 +522,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
                                  support_weight=support_weight,
                                  max_opening=cfg.opening_p95 * to_first if span_limit and cfg.opening_p95 else None,
                                  seat=seat, depth=depths[j] if cfg.depth_mask else None,
-                                 height=table_height(img, depths[j]) if depths[j] is not None and top else None)
+                                 height=table_height(img, depths[j]) if to_top and depths[j] is not None else None)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()
