@@ -326,6 +326,14 @@ RECIPES = {
     # --translate-to top): the depth-mask rows' runs, no training of their own.
     **{name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
        for name, recipe in _readme_recipe_sets(" depth mask top", annotate=dict(translate_to="top")).items()},
+    # ... and the span limit judging the top's width, where those labels land (annotate(top_span=True)), not the
+    # whole mask's: a box lying on its side is grasped across its top however wide its side face.
+    **{name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
+       for name, recipe in _readme_recipe_sets(" depth mask top span",
+                                               annotate=dict(translate_to="top", top_span=True)).items()},
+    # The same two on the README's recipe itself (colour masks; depth only for the top): its runs, no training.
+    **_readme_recipe_sets(" top", annotate=dict(translate_to="top")),
+    **_readme_recipe_sets(" top span", annotate=dict(translate_to="top", top_span=True)),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),

@@ -174,7 +174,7 @@ def test_auto_leaves_an_object_wider_than_the_jaws_open_where_the_generator_put_
 
 def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(tiny_model, tiny_scenes):
     from pix2grasp.datasets.images import read_rgb
-    from pix2grasp.datasets.objects import centroid, object_mask, table_height, top_centroid
+    from pix2grasp.datasets.objects import centroid, object_mask, object_top, table_height
     from pix2grasp.generators.pix2pix.inference import Pix2PixModel
 
     img = np.full((240, 320, 3), 226, np.uint8)
@@ -186,9 +186,9 @@ def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(
     height = table_height(img, depth)
     assert height[105, 150] == pytest.approx(0.05, abs=1e-3) and abs(height[200, 40]) < 1e-3
     mask = object_mask(img)
-    assert top_centroid(mask, height) == pytest.approx([160.5, 106.5], abs=1.0)
-    assert top_centroid(mask, np.zeros(mask.shape)) is None  # nothing above the table: no top
-    assert top_centroid(mask, np.full(mask.shape, np.nan)) is None  # no depth: no top
+    assert centroid(object_top(mask, height)) == pytest.approx([160.5, 106.5], abs=1.0)
+    assert object_top(mask, np.zeros(mask.shape)) is None  # nothing above the table: no top
+    assert object_top(mask, np.full(mask.shape, np.nan)) is None  # no depth: no top
     crop = SquareCrop.centred((160, 120), 200, 128)
     style = RectangleStyle()
     drawn = [draw_rectangles(crop.apply(img), crop.to_crop(params_to_corners([135, 112, np.pi / 2, 14, 56])), style)]
@@ -200,6 +200,12 @@ def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(
     on_top = first(height=height)
     assert on_top.route == "translate" and on_top.params[:2] == pytest.approx([160.5, 106.5], abs=1.5)
     assert first(height=height, route_mode="keep").params[:2] == pytest.approx([135, 112], abs=1.5)
+    # Jaws that open 31 px in the image: too narrow for the box's 40 px side, wide enough for its 12 px top.
+    narrow = dict(height=height, max_opening=20.0)  # px of the 200 px crop drawn at 128
+    assert first(**narrow).route == "keep" and first(**narrow).params[:2] == pytest.approx([135, 112], abs=1.5)
+    across_top = first(**narrow, top_span=True)
+    assert across_top.route == "translate" and across_top.params[:2] == pytest.approx([160.5, 106.5], abs=1.5)
+    assert first(max_opening=20.0, top_span=True).route == "keep"  # no depth, no top: the whole mask is judged
     # annotate reads the depth it needs even for a model that takes none, and names a bad target.
     model = Pix2PixModel(tiny_model, device="cpu")
     image = sorted((tiny_scenes / "01").glob("*r.png"))[0]

@@ -54,7 +54,7 @@ from ..datasets.depth import find_depth
 from ..datasets.files import write_text_atomic
 from ..datasets.geometry import H, THETA, W, X, Y, angle_difference, corners_to_params, params_to_corners
 from ..datasets.images import read_depth, read_rgb, write_rgb
-from ..datasets.objects import geometric_grasp, object_mask, object_shape, table_height, top_centroid
+from ..datasets.objects import geometric_grasp, object_mask, object_shape, object_top, table_height
 from ..datasets.problems import InputError, Problems
 from ..datasets.ranking import SUPPORT_WEIGHT, GraspRanker, rank_order
 from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_shard, write_table
@@ -257,7 +257,8 @@ class Label:
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
                 median_w=None, fallback=None, max_labels=5, mask=None, filled=True,
                 ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT,
-                max_opening: float | None = None, seat: bool = True, depth=None, height=None) -> list[Label]:
+                max_opening: float | None = None, seat: bool = True, depth=None, height=None,
+                top_span: bool = False) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -306,8 +307,12 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         The image's height above the table, metres
         (:func:`~pix2grasp.datasets.objects.table_height`): a translated label
         moves to the centroid of its object's top
-        (:func:`~pix2grasp.datasets.objects.top_centroid`) where it has one.
+        (:func:`~pix2grasp.datasets.objects.object_top`) where it has one.
         None: to the centroid of the whole mask.
+    top_span : bool
+        With ``height``, ``max_opening`` judges the minor extent of the
+        object's top, where a translated label lands, instead of the whole
+        mask's (:func:`~.routing.route`'s ``span``).
 
     Returns
     -------
@@ -353,12 +358,11 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         for mean, support, score in vote(params, scores)[:pool]:
             obj = mask if mask is not None else object_mask(image, point=mean[:2], depth=depth)
             shape = object_shape(obj)
-            kind, why = route(shape, max_width=max_width)
+            top_mask = object_top(obj, height) if height is not None else None
+            top = object_shape(top_mask) if top_mask is not None else None
+            kind, why = route(shape, max_width=max_width, span=top.minor_length if top_span and top else None)
             do_translate = route_mode == "translate" or (route_mode == "auto" and kind == "regular")
-            target = shape.centroid if shape is not None else None
-            if do_translate and height is not None:
-                top = top_centroid(obj, height)
-                target = top if top is not None else target
+            target = (top or shape).centroid if shape is not None else None
             p = translate_to_centroid(mean, target) if do_translate and target is not None else mean[None]
             p = refine(p, refine_mode, h_img, w_img if refine_mode == "fixed" else None, obj)[0]
             chance = float(ranker.score(p[None], obj, shape)[0]) if ranker is not None and shape is not None else np.nan
@@ -387,7 +391,8 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
-             span_limit: bool = True, seat: bool = True, translate_to: str = "centroid", overlays: bool = False,
+             span_limit: bool = True, seat: bool = True, translate_to: str = "centroid", top_span: bool = False,
+             overlays: bool = False,
              shard: tuple[int, int] = (0, 1), fallback: str | None = "auto", device: str = "auto",
              batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
              progress: bool = True) -> dict:
@@ -450,8 +455,11 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     translate_to : {'centroid', 'top'}
         Where a translated label moves: the object's centroid (the paper's
         eq. 10), or, for an image with depth beside it, the centroid of the
-        object's top (:func:`~pix2grasp.datasets.objects.top_centroid`;
+        object's top (:func:`~pix2grasp.datasets.objects.object_top`;
         without depth, the centroid).
+    top_span : bool
+        With ``translate_to='top'``, the span limit judges the width of the
+        object's top rather than of its whole mask (:func:`label_image`).
     fallback : {'auto', None, 'geometric', 'ranked'}
         See :func:`label_image`; ``ranked`` needs the model's ranker. ``auto``
         (the default): ``ranked`` where the labels are ordered by the model's
@@ -522,7 +530,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
                                  support_weight=support_weight,
                                  max_opening=cfg.opening_p95 * to_first if span_limit and cfg.opening_p95 else None,
                                  seat=seat, depth=depths[j] if cfg.depth_mask else None,
-                                 height=table_height(img, depths[j]) if to_top and depths[j] is not None else None)
+                                 height=table_height(img, depths[j]) if to_top and depths[j] is not None else None,
+                                 top_span=top_span)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()

@@ -32,9 +32,12 @@ corrects where the chosen label lands.
 
 **The top.** Where depth is beside the image, ``annotate --translate-to top``
 moves a regular object's label to the centroid of its top
-(:func:`~pix2grasp.datasets.objects.top_centroid`) rather than of its whole
+(:func:`~pix2grasp.datasets.objects.object_top`) rather than of its whole
 mask: a box lying on its side shows a side face below its top, the mask's
-centroid falls on that face, and the jaws close across the top.
+centroid falls on that face, and the jaws close across the top. With
+``top_span`` the span limit, too, judges the top (its minor extent, the
+``span`` of :func:`route`): a box whose top is a strip narrower than the
+jaws open moves there however wide its side face.
 """
 
 from __future__ import annotations
@@ -53,7 +56,7 @@ TRANSLATE_TARGETS = ("centroid", "top")
 
 
 def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fraction: float = 0.02,
-          max_width: float | None = None) -> tuple[str, str]:
+          max_width: float | None = None, span: float | None = None) -> tuple[str, str]:
     """Decide regular vs irregular from an object's shape.
 
     Parameters
@@ -67,6 +70,10 @@ def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fracti
     max_width : float, optional
         Px: an object whose minor extent exceeds it is irregular, too wide for
         the jaws to close across at its centroid. None: no limit.
+    span : float, optional
+        Px: the extent ``max_width`` judges, where it is not the whole
+        object's (the minor extent of its top, when labels move to the top's
+        centroid). None: ``shape.minor_length``.
 
     Returns
     -------
@@ -83,6 +90,8 @@ def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fracti
     ('regular', 'solid')
     >>> route(object_shape(m), max_width=15.0)
     ('irregular', 'minor extent 20 px wider than 15 px')
+    >>> route(object_shape(m), max_width=15.0, span=12.0)  # a top 12 px across
+    ('regular', 'solid')
     """
     if shape is None:
         return "irregular", "no object"
@@ -92,8 +101,9 @@ def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fracti
         return "irregular", "centroid off the object"
     if shape.solidity < min_solidity:
         return "irregular", f"solidity {shape.solidity:.2f}"
-    if max_width is not None and shape.minor_length > max_width:
-        return "irregular", f"minor extent {shape.minor_length:.0f} px wider than {max_width:.0f} px"
+    width = shape.minor_length if span is None else span
+    if max_width is not None and width > max_width:
+        return "irregular", f"minor extent {width:.0f} px wider than {max_width:.0f} px"
     return "regular", "solid"
 
 

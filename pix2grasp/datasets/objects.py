@@ -27,7 +27,7 @@ outliers trimmed, to the pixels the colour step calls table below the top
 quarter of the view (where a wall may stand): a cubic follows a plane seen
 in range images and mild lens distortion.
 
-The same height says where an object's *top* is (:func:`top_centroid`):
+The same height says where an object's *top* is (:func:`object_top`):
 a parallel gripper coming from above closes on what stands highest, and a
 box lying on its side shows a side face below its top, over which its
 mask's centroid may fall.
@@ -42,7 +42,7 @@ import numpy as np
 
 from .geometry import wrap_angle
 
-__all__ = ["ObjectShape", "object_mask", "height_above_table", "table_height", "top_centroid", "object_shape",
+__all__ = ["ObjectShape", "object_mask", "height_above_table", "table_height", "object_top", "object_shape",
            "centroid", "geometric_grasp", "grasp_prior"]
 
 
@@ -197,8 +197,8 @@ def table_height(image: np.ndarray, depth: np.ndarray) -> np.ndarray:
     return height_above_table(depth, _colour_foreground(np.ascontiguousarray(image)) == 0)[0]
 
 
-def top_centroid(mask: np.ndarray, height: np.ndarray, share: float = TOP_SHARE, min_area: int = 30):
-    """Centroid of an object's top: its pixels standing at least ``share`` of its height.
+def object_top(mask: np.ndarray, height: np.ndarray, share: float = TOP_SHARE, min_area: int = 30):
+    """An object's top: its pixels standing at least ``share`` of its height.
 
     Parameters
     ----------
@@ -214,21 +214,24 @@ def top_centroid(mask: np.ndarray, height: np.ndarray, share: float = TOP_SHARE,
 
     Returns
     -------
-    centre : ndarray, shape (2,), float64, or None
-        ``(c_x, c_y)``, px, pixel-corner coordinates (eq. 10 over the top's
-        pixels); None where the object's height is unknown or not above the table.
+    top : ndarray, shape (H, W), bool, or None
+        None where the object's height is unknown or not above the table.
+        Its centroid (:func:`centroid`, the paper's eq. 10 over the top's
+        pixels) is where a translated label lands; its minor extent is what
+        the jaws close across there.
 
     References
     ----------
-    The paper's eq. 10 (the Pose Translation module's centroid), taken over the
-    object's top rather than its whole mask: not in the paper.
+    The paper's eq. 10 (the Pose Translation module's centroid) is taken over
+    the object's whole mask; taking it over the top is not in the paper.
 
     Examples
     --------
     >>> mask = np.zeros((60, 80), bool); mask[10:50, 20:60] = True  # a box lying on its side:
     >>> height = np.zeros((60, 80)); height[10:20, 20:60] = 0.06     # its top, 6 cm up,
     >>> height[20:50, 20:60] = np.linspace(0.05, 0.0, 30)[:, None]   # then a side face down to the table
-    >>> top_centroid(mask, height).round(1).tolist(), centroid(mask).round(1).tolist()  # top: rows 10 to 22
+    >>> top = object_top(mask, height)                               # rows 10 to 22
+    >>> centroid(top).round(1).tolist(), centroid(mask).round(1).tolist()
     ([40.0, 16.5], [40.0, 30.0])
     """
     known = mask & np.isfinite(height)
@@ -239,7 +242,7 @@ def top_centroid(mask: np.ndarray, height: np.ndarray, share: float = TOP_SHARE,
         return None
     with np.errstate(invalid="ignore"):
         top = known & (height >= share * tallest)
-    return centroid(top) if top.sum() >= min_area else None
+    return top if top.sum() >= min_area else None
 
 
 def object_mask(image: np.ndarray, point=None, min_area: int = 30, depth: np.ndarray | None = None) -> np.ndarray:
