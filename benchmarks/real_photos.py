@@ -61,6 +61,7 @@ import csv
 import hashlib
 import json
 from dataclasses import asdict, replace
+from itertools import product
 from pathlib import Path
 
 import numpy as np
@@ -381,21 +382,32 @@ def keep_objects(rows: list[dict], share: float, seed: int = 0) -> list[dict]:
     return [r for r, k in zip(rows, kept) if k]
 
 
-def routing_accuracy(data: Path, rows: list[dict], depth_mask: bool = False) -> dict:
+def routing_accuracy(data: Path, rows: list[dict], depth_mask: bool = False, span: str | None = None) -> dict:
     """The routing rule on each whole image against the hand labels, per label and overall.
 
     ``depth_mask``: each mask completed by the image's depth (Cornell's ``d.tiff``), as ``pairs --depth-mask``
-    makes them.
+    makes them. ``span``: with the span limit, judged on the whole mask (``mask``) or on the object's top
+    (``top``, ``annotate(translate_to='top', top_span=True)``); its widest opening is the 95th percentile of
+    every image's positive openings, standing in for each fold's model's ``opening_p95``. None: no span limit.
     """
     from pix2grasp.annotator.routing import route
+    from pix2grasp.datasets.cornell import read_cornell_rectangles
+    from pix2grasp.datasets.geometry import corners_to_params
     from pix2grasp.datasets.images import read_depth, read_rgb
-    from pix2grasp.datasets.objects import object_mask, object_shape
+    from pix2grasp.datasets.objects import object_mask, object_shape, object_top, table_height
 
     src = next(p.parent for p in sorted(Path(data).rglob("pcd*r.png")))
-    got = {r["image_id"]: route(object_shape(object_mask(
-        read_rgb(src / f"{r['image_id']}r.png"),
-        depth=read_depth(src / f"{r['image_id']}d.tiff") if depth_mask else None)))[0] for r in rows}
-    out = {"all": float(np.mean([got[r["image_id"]] == r["shape"] for r in rows]))}
+    got, openings = {}, []
+    for r in rows:
+        rgb, depth = read_rgb(src / f"{r['image_id']}r.png"), read_depth(src / f"{r['image_id']}d.tiff")
+        mask = object_mask(rgb, depth=depth if depth_mask else None)
+        top = object_top(mask, table_height(rgb, depth)) if span == "top" else None
+        got[r["image_id"]] = (object_shape(mask), object_shape(top).minor_length if top is not None else None)
+        corners = read_cornell_rectangles(src / f"{r['image_id']}cpos.txt")
+        openings.append(corners_to_params(corners[np.isfinite(corners).all(axis=(1, 2))])[:, 4])
+    widest = float(np.percentile(np.concatenate(openings), 95)) if span else None
+    got = {k: route(shape, max_width=widest, span=width)[0] for k, (shape, width) in got.items()}
+    out = {"all": float(np.mean([got[r["image_id"]] == r["shape"] for r in rows])), "widest": widest}
     for kind in ("regular", "irregular"):
         sel = [r for r in rows if r["shape"] == kind]
         out[kind] = float(np.mean([got[r["image_id"]] == kind for r in sel]))
@@ -741,8 +753,10 @@ def main():
     torch.set_num_threads(2)
     objects = read_objects()
     args.out.mkdir(parents=True, exist_ok=True)
-    for depth_mask, masks in ((False, ""), (True, ", masks completed by depth")):
-        r = routing_accuracy(args.data, objects, depth_mask)
+    for depth_mask, span in product(((False, ""), (True, ", masks completed by depth")),
+                                    ((None, ""), ("mask", ", span limit"), ("top", ", span limit on the top"))):
+        r = routing_accuracy(args.data, objects, depth_mask[0], span[0])
+        masks = depth_mask[1] + span[1] + (f" ({r['widest']:.0f} px)" if span[0] else "")
         print(f"routing (whole image, hand labels{masks}): {r['all']:.1%} overall; regular {r['regular']:.1%} "
               f"of {r['regular_images']}, irregular {r['irregular']:.1%} of {r['irregular_images']}; "
               f"wrong: {' '.join(r['wrong'])}", flush=True)
