@@ -197,11 +197,11 @@ def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(
         return next(x for x in label_image(img, drawn, style, crop, refine_mode="none", **kw) if x.ok)
 
     assert first().params[:2] == pytest.approx(centroid(mask), abs=1.5)
-    on_top = first(height=height)
+    on_top = first(depth=depth, translate_to="top")
     assert on_top.route == "translate" and on_top.params[:2] == pytest.approx([160.5, 106.5], abs=1.5)
-    assert first(height=height, route_mode="keep").params[:2] == pytest.approx([135, 112], abs=1.5)
+    assert first(depth=depth, translate_to="top", route_mode="keep").params[:2] == pytest.approx([135, 112], abs=1.5)
     # Jaws that open 31 px in the image: too narrow for the box's 40 px side, wide enough for its 12 px top.
-    narrow = dict(height=height, max_opening=20.0)  # px of the 200 px crop drawn at 128
+    narrow = dict(depth=depth, translate_to="top", max_opening=20.0)  # px of the 200 px crop drawn at 128
     assert first(**narrow).route == "keep" and first(**narrow).params[:2] == pytest.approx([135, 112], abs=1.5)
     across_top = first(**narrow, top_span=True)
     assert across_top.route == "translate" and across_top.params[:2] == pytest.approx([160.5, 106.5], abs=1.5)

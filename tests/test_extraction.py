@@ -140,7 +140,7 @@ def _two_tone_box_on_a_tilted_table(white_half=True):
 
 
 def test_depth_completes_the_mask_of_a_box_as_white_as_the_table():
-    from pix2grasp.datasets.objects import height_above_table
+    from pix2grasp.datasets.objects import find_foreground, height_above_table, pick_object, table_height
 
     img, depth = _two_tone_box_on_a_tilted_table()
     colour, completed = object_mask(img), object_mask(img, depth=depth)
@@ -157,6 +157,11 @@ def test_depth_completes_the_mask_of_a_box_as_white_as_the_table():
     assert np.array_equal(object_mask(img, depth=holed), completed)
     with pytest.raises(ValueError, match="depth of shape"):
         object_mask(img, depth=depth[:100])
+    # Found once, picked from for each point, as annotate does for each candidate: the same masks and height.
+    found = find_foreground(img, depth)
+    for point in ((120, 120), (165, 120), (10, 10), None):
+        assert np.array_equal(pick_object(found, point), object_mask(img, point, depth=depth))
+    assert np.array_equal(found.height, table_height(img, depth), equal_nan=True)
 
 
 def test_translation_refinement_and_baseline():

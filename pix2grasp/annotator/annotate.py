@@ -54,7 +54,7 @@ from ..datasets.depth import find_depth
 from ..datasets.files import write_text_atomic
 from ..datasets.geometry import H, THETA, W, X, Y, angle_difference, corners_to_params, params_to_corners
 from ..datasets.images import read_depth, read_rgb, write_rgb
-from ..datasets.objects import geometric_grasp, object_mask, object_shape, object_top, table_height
+from ..datasets.objects import find_foreground, geometric_grasp, object_mask, object_shape, object_top, pick_object
 from ..datasets.problems import InputError, Problems
 from ..datasets.ranking import SUPPORT_WEIGHT, GraspRanker, rank_order
 from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_shard, write_table
@@ -257,8 +257,8 @@ class Label:
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
                 median_w=None, fallback=None, max_labels=5, mask=None, filled=True,
                 ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT,
-                max_opening: float | None = None, seat: bool = True, depth=None, height=None,
-                top_span: bool = False) -> list[Label]:
+                max_opening: float | None = None, seat: bool = True, depth=None, depth_mask: bool = False,
+                translate_to: str = "centroid", top_span: bool = False) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -301,18 +301,18 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         Move each Pix2Pix label whose centre is off its object along its
         opening onto it (:func:`~.routing.seat_on_object`), after ordering.
     depth : ndarray, shape (H, W), float, optional
-        The image's depth, metres: the object masks found here are completed
-        by it (a model trained on pairs made with ``depth_mask``). None: colour alone.
-    height : ndarray, shape (H, W), float, optional
-        The image's height above the table, metres
-        (:func:`~pix2grasp.datasets.objects.table_height`): a translated label
-        moves to the centroid of its object's top
+        The image's depth, metres, for ``depth_mask`` and the top. None: colour alone.
+    depth_mask : bool
+        Complete the object masks found here by ``depth`` (a model trained on
+        pairs made with ``depth_mask``).
+    translate_to : {'centroid', 'top'}
+        Where a translated label moves: its object's centroid, or, with
+        ``depth``, the centroid of the object's top
         (:func:`~pix2grasp.datasets.objects.object_top`) where it has one.
-        None: to the centroid of the whole mask.
     top_span : bool
-        With ``height``, ``max_opening`` judges the minor extent of the
-        object's top, where a translated label lands, instead of the whole
-        mask's (:func:`~.routing.route`'s ``span``).
+        With the top, ``max_opening`` judges the minor extent of the object's
+        top, where a translated label lands, instead of the whole mask's
+        (:func:`~.routing.route`'s ``span``).
 
     Returns
     -------
@@ -336,6 +336,13 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     frames = list(crop) if several else [crop] * len(candidates)
     if len(frames) != len(candidates) or (several and not frames):
         raise ValueError(f"{len(frames)} crops for {len(candidates)} candidates: give one crop, or one per candidate")
+    if translate_to not in TRANSLATE_TARGETS:
+        raise ValueError(f"translate_to must be one of {', '.join(TRANSLATE_TARGETS)}, got {translate_to!r}")
+    to_top = translate_to == "top" and depth is not None
+    # One foreground per image, from which each candidate's object is picked.
+    foreground = find_foreground(image, depth if depth_mask or to_top else None, complete=depth_mask) \
+        if mask is None or to_top else None
+    height = foreground.height if to_top else None
     scale = 1.0 / (frames[0] if several else crop).factor
     h_img = median_h * scale if median_h else None
     w_img = median_w * scale if median_w else None
@@ -356,7 +363,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         params = corners_to_params(corners)
         pool = max(max_labels, RANK_POOL) if ranker is not None else max_labels
         for mean, support, score in vote(params, scores)[:pool]:
-            obj = mask if mask is not None else object_mask(image, point=mean[:2], depth=depth)
+            obj = mask if mask is not None else pick_object(foreground, point=mean[:2])
             shape = object_shape(obj)
             top_mask = object_top(obj, height) if height is not None else None
             top = object_shape(top_mask) if top_mask is not None else None
@@ -370,7 +377,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
                                 chance))
             masks.append(obj)
     if fallback == "ranked" or (fallback == "geometric" and not labels):
-        obj = mask if mask is not None else object_mask(image, depth=depth)
+        obj = mask if mask is not None else pick_object(foreground)
         shape = object_shape(obj)
         if shape is not None:
             p = geometric_grasp(shape, h=h_img or 20.0)  # the baseline: opening = the minor extent + clearance
@@ -529,9 +536,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
                                  median_w=cfg.median_w and cfg.median_w * to_first, fallback=fallback, ranker=ranker,
                                  support_weight=support_weight,
                                  max_opening=cfg.opening_p95 * to_first if span_limit and cfg.opening_p95 else None,
-                                 seat=seat, depth=depths[j] if cfg.depth_mask else None,
-                                 height=table_height(img, depths[j]) if to_top and depths[j] is not None else None,
-                                 top_span=top_span)
+                                 seat=seat, depth=depths[j] if cfg.depth_mask or to_top else None,
+                                 depth_mask=cfg.depth_mask, translate_to=translate_to, top_span=top_span)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()

@@ -42,7 +42,7 @@ import numpy as np
 
 from .geometry import wrap_angle
 
-__all__ = ["ObjectShape", "object_mask", "height_above_table", "table_height", "object_top", "object_shape",
+__all__ = ["ObjectShape", "Foreground", "find_foreground", "pick_object", "object_mask", "height_above_table", "table_height", "object_top", "object_shape",
            "centroid", "geometric_grasp", "grasp_prior"]
 
 
@@ -152,11 +152,63 @@ def _colour_foreground(image: np.ndarray) -> np.ndarray:
     return fg
 
 
-def _foreground(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
+@dataclass(frozen=True)
+class Foreground:
+    """An image's foreground, found once: its connected parts, and its height above the table.
+
+    Attributes
+    ----------
+    parts : ndarray, shape (H, W), int32
+        Each pixel's part, 1 to N; 0 where the table shows.
+    stats : ndarray, shape (N + 1, 5), int32
+        ``cv2.connectedComponentsWithStats``' rows (row 0 the table).
+    centres : ndarray, shape (N + 1, 2), float64
+        Each part's centroid, px.
+    height : ndarray, shape (H, W), float32, or None
+        Metres above the table (:func:`height_above_table`, fitted to the
+        pixels whose colour is the table's); None without depth.
+    """
+
+    parts: np.ndarray
+    stats: np.ndarray
+    centres: np.ndarray
+    height: np.ndarray | None
+
+
+def find_foreground(image: np.ndarray, depth: np.ndarray | None = None, complete: bool = True) -> Foreground:
+    """What stands out from the table in an RGB image (and its depth), split into connected parts.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3), uint8
+    depth : ndarray, shape (H, W), float, optional
+        Metres from the camera, aligned with ``image``; 0 or NaN where the sensor saw nothing.
+    complete : bool
+        With ``depth``: what stands above the table joins the colour
+        foreground. False: depth gives the height alone.
+
+    Returns
+    -------
+    foreground : Foreground
+        :func:`pick_object` takes an object from it, as many times as needed.
+
+    Examples
+    --------
+    >>> img = np.full((60, 80, 3), 230, np.uint8); img[20:40, 30:50] = (200, 30, 30)
+    >>> depth = np.full((60, 80), 1.0); depth[20:40, 30:50] = 0.95
+    >>> found = find_foreground(img, depth)
+    >>> len(found.stats) - 1, round(float(found.height[30, 40]), 3)  # one part, 5 cm up
+    (1, 0.05)
+    """
+    image = np.ascontiguousarray(image)
+    if depth is not None and depth.shape != image.shape[:2]:
+        raise ValueError(f"depth of shape {depth.shape} for an image of {image.shape[:2]}")
     fg = _colour_foreground(image)
     h, w = fg.shape
+    height = None
     if depth is not None:
         height, scatter = height_above_table(depth, fg == 0)
+    if height is not None and complete:
         with np.errstate(invalid="ignore"):
             raised = (height > max(MIN_HEIGHT, 4 * scatter)).astype(np.uint8)
         # A wall behind the table or the floor below its edge also departs from the table's surface; they reach
@@ -167,7 +219,9 @@ def _foreground(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndarra
         inside[0] = False
         fg |= inside[parts].astype(np.uint8)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    return cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+    fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+    _, parts, stats, centres = cv2.connectedComponentsWithStats(fg, connectivity=8)
+    return Foreground(parts, stats, centres, height)
 
 
 def table_height(image: np.ndarray, depth: np.ndarray) -> np.ndarray:
@@ -183,7 +237,7 @@ def table_height(image: np.ndarray, depth: np.ndarray) -> np.ndarray:
     -------
     height : ndarray, shape (H, W), float32
         Metres above the table's surface, fitted (:func:`height_above_table`)
-        to the pixels whose colour is the table's, as :func:`object_mask` fits it.
+        to the pixels whose colour is the table's, as :func:`find_foreground` fits it.
 
     Examples
     --------
@@ -192,9 +246,7 @@ def table_height(image: np.ndarray, depth: np.ndarray) -> np.ndarray:
     >>> round(float(table_height(img, depth)[30, 40]), 3)
     0.05
     """
-    if depth.shape != image.shape[:2]:
-        raise ValueError(f"depth of shape {depth.shape} for an image of {image.shape[:2]}")
-    return height_above_table(depth, _colour_foreground(np.ascontiguousarray(image)) == 0)[0]
+    return find_foreground(image, depth, complete=False).height
 
 
 def object_top(mask: np.ndarray, height: np.ndarray, share: float = TOP_SHARE, min_area: int = 30):
@@ -276,17 +328,42 @@ def object_mask(image: np.ndarray, point=None, min_area: int = 30, depth: np.nda
     >>> bool(m[40:60, 30:70].all()), int(m.sum())
     (True, 912)
     """
-    if depth is not None and depth.shape != image.shape[:2]:
-        raise ValueError(f"depth of shape {depth.shape} for an image of {image.shape[:2]}")
-    fg = _foreground(np.ascontiguousarray(image), depth)
-    n, labels, stats, cents = cv2.connectedComponentsWithStats(fg, connectivity=8)
+    return pick_object(find_foreground(image, depth), point, min_area)
+
+
+def pick_object(foreground: Foreground, point=None, min_area: int = 30) -> np.ndarray:
+    """The object's mask among an image's foreground parts (:func:`object_mask`'s choice).
+
+    Parameters
+    ----------
+    foreground : Foreground
+        :func:`find_foreground`'s: found once per image, picked from once per point.
+    point : (x, y), optional
+        A pixel the object should contain, pixel-corner coordinates: its part,
+        else the nearest part to it.
+    min_area : int
+        Smaller parts are ignored, px.
+
+    Returns
+    -------
+    mask : ndarray of bool, shape (H, W)
+
+    Examples
+    --------
+    >>> img = np.full((100, 100, 3), 230, np.uint8); img[10:30, 10:30] = img[60:90, 50:90] = (200, 30, 30)
+    >>> found = find_foreground(img)
+    >>> [int(pick_object(found, point).sum()) for point in ((20, 20), (70, 75), None)]  # by default the larger
+    [472, 1332, 1332]
+    """
+    labels, stats, cents = foreground.parts, foreground.stats, foreground.centres
+    n = len(stats)
     if n <= 1:
-        return np.zeros(fg.shape, dtype=bool)
-    h, w = fg.shape
+        return np.zeros(labels.shape, dtype=bool)
+    h, w = labels.shape
     areas = stats[1:, cv2.CC_STAT_AREA].astype(float)
     ok = areas >= min_area
     if not ok.any():
-        return np.zeros(fg.shape, dtype=bool)
+        return np.zeros(labels.shape, dtype=bool)
     touches = _touches_border(stats[1:], h, w)
     if point is not None:
         px = int(np.clip(np.floor(point[0]), 0, w - 1))
