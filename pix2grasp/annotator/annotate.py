@@ -493,9 +493,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     from ..generators.pix2pix.inference import load_models
     from ..generators.pix2pix.views import first_views
 
-    if translate_to not in TRANSLATE_TARGETS:
-        raise ValueError(f"translate_to must be one of {', '.join(TRANSLATE_TARGETS)}, got {translate_to!r}")
-    to_top = translate_to == "top"
+    to_top = translate_to == "top"  # label_image checks the name
     view_list = first_views(views)
     if samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
