@@ -486,8 +486,13 @@ def per_image(result) -> tuple[float, dict]:
     return result.accuracy, dict(zip(result.image_id.tolist(), result.correct.tolist()))
 
 
-def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict], fold: str) -> dict:
-    """Train on the other folds, annotate and score the held-out one."""
+def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict], fold: str,
+             every_checkpoint: bool = True) -> dict:
+    """Train on the other folds, annotate and score the held-out one.
+
+    ``every_checkpoint``: also score each saved checkpoint (the ``every_*`` columns), twelve passes of ``annotate``
+    where the rest take six; a row that changes only ``annotate``'s options over cached runs seldom needs them.
+    """
     from pix2grasp.annotator.annotate import annotate, write_baseline
     from pix2grasp.annotator.scoring import grasp_scores
     from pix2grasp.datasets.convert import evaluate
@@ -572,6 +577,9 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
                     ("translate", dict(route_mode="translate")), ("keep", dict(route_mode="keep")),
                     ("latest", dict(route_mode="auto"))) + ((("ranked", dict(route_mode="auto", fallback="ranked")),)
                                                             if ranked else ()):
+        if tag == "latest" and latest == model:  # without validation the model is the final weights: "alone"'s labels
+            row["latest"], row["latest_correct"] = row["alone"], row["alone_correct"]
+            continue
         dest = work / f"annotate_{tag}"
         annotate(latest if tag == "latest" else model, held, dest, device="cpu", progress=False,
                  problems=Problems(echo=None), **{"fallback": None, **options, **kw})
@@ -580,7 +588,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     # Every saved checkpoint, by votes and by the run's ranker (a run without one falls back to votes), and
     # with the baseline ranked in.
     every = {"votes": [], "learned": []} | ({"ranked": []} if ranked else {})
-    for checkpoint in sorted((runs[0] / "checkpoints").glob("step_*.pt")):
+    for checkpoint in sorted((runs[0] / "checkpoints").glob("step_*.pt")) if every_checkpoint else []:
         at_step = [r / "checkpoints" / checkpoint.name for r in runs]  # an ensemble's runs at the same step
         for order in every:
             dest = work / "every_checkpoint" / f"{checkpoint.stem}_{order}"
@@ -590,9 +598,10 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
             every[order].append(score(dest, held, pix2pix_only=order != "ranked")[0])
     row["alone_pool"] = pool_accuracy(work, held)
     votes, learned = np.array(every["votes"]), np.array(every["learned"])
-    row.update(every_votes=float(votes.mean()), every_learned=float(learned.mean()), every_checkpoints=len(votes),
-               every_better=int((learned > votes).sum()), every_worse=int((learned < votes).sum()))
-    if ranked:
+    if len(votes):
+        row.update(every_votes=float(votes.mean()), every_learned=float(learned.mean()), every_checkpoints=len(votes),
+                   every_better=int((learned > votes).sum()), every_worse=int((learned < votes).sum()))
+    if ranked and len(votes):
         with_base = np.array(every["ranked"])
         row.update(every_ranked=float(with_base.mean()), every_ranked_better=int((with_base > learned).sum()),
                    every_ranked_worse=int((with_base < learned).sum()))
@@ -625,19 +634,21 @@ def summarise(rows: list[dict]) -> dict:
         s[k] = float(np.mean([r.get(k, np.nan) for r in rows]))
         s[k + "_worst"] = float(min(r.get(k, np.nan) for r in rows))
     s["margin_worst"] = float(min(r["alone"] - r["baseline"] for r in rows))
-    for k in ("every_votes", "every_learned"):
-        s[k] = float(np.mean([r[k] for r in rows]))
     s["alone_pool"] = float(np.mean([r["alone_pool"] for r in rows]))
-    for k in ("every_checkpoints", "every_better", "every_worse"):
-        s[k] = int(sum(r[k] for r in rows))
+    if all("every_votes" in r for r in rows):  # rows scored without --no-every-checkpoint
+        for k in ("every_votes", "every_learned"):
+            s[k] = float(np.mean([r[k] for r in rows]))
+        for k in ("every_checkpoints", "every_better", "every_worse"):
+            s[k] = int(sum(r[k] for r in rows))
     if all("ranked" in r for r in rows):
         s["ranked"], s["ranked_worst"] = float(np.mean([r["ranked"] for r in rows])), min(r["ranked"] for r in rows)
         s["ranked_margin_worst"] = float(min(r["ranked"] - r["baseline"] for r in rows))
         s["ranked_right"] = int(sum(sum(r["ranked_correct"].values()) for r in rows))
         s["alone_right"] = int(sum(sum(r["alone_correct"].values()) for r in rows))
-        s["every_ranked"] = float(np.mean([r["every_ranked"] for r in rows]))
-        for k in ("every_ranked_better", "every_ranked_worse"):
-            s[k] = int(sum(r[k] for r in rows))
+        if "every_votes" in s:
+            s["every_ranked"] = float(np.mean([r["every_ranked"] for r in rows]))
+            for k in ("every_ranked_better", "every_ranked_worse"):
+                s[k] = int(sum(r[k] for r in rows))
     return s
 
 
@@ -738,6 +749,9 @@ def main():
                          "seed sets.")
     ap.add_argument("--steps", type=int, help="Override the training steps of every recipe.")
     ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
+    ap.add_argument("--no-every-checkpoint", action="store_true",
+                    help="Score only the final model, not each saved checkpoint too (a third of the passes): for rows "
+                         "that change annotate's options over cached runs.")
     ap.add_argument("--rescore", action="store_true",
                     help="Score finished folds again from their cached runs (columns added since they ran).")
     ap.add_argument("--reach", action="store_true",
@@ -774,7 +788,7 @@ def main():
         for fold in folds:
             row = finished_row(done, tag, fold)
             if row is None or args.rescore:
-                row = run_fold(args.data, args.out, tag, recipe, objects, fold)
+                row = run_fold(args.data, args.out, tag, recipe, objects, fold, not args.no_every_checkpoint)
                 with results.open("a") as f:
                     f.write(json.dumps(row) + "\n")
             if "alone_pool" not in row:  # a row from before the column: its labels are on disk, no training needed
@@ -786,24 +800,26 @@ def main():
               f"{s['translate']:10.1%} {s['keep']:7.1%} {s['latest']:6.1%} ({s['latest_worst']:5.1%}) "
               f"{s['baseline']:6.1%} ({s['baseline_worst']:5.1%}) "
               f"{s['margin_worst']:+10.1%} {s['train_minutes_max']:9.1f}", flush=True)
-        print(f"    every checkpoint (mean over folds): by votes {s['every_votes']:.1%}, by the ranker "
-              f"{s['every_learned']:.1%}; the ranker better on {s['every_better']}, worse on {s['every_worse']} "
-              f"of {s['every_checkpoints']} checkpoints", flush=True)
+        if "every_votes" in s:
+            print(f"    every checkpoint (mean over folds): by votes {s['every_votes']:.1%}, by the ranker "
+                  f"{s['every_learned']:.1%}; the ranker better on {s['every_better']}, worse on {s['every_worse']} "
+                  f"of {s['every_checkpoints']} checkpoints", flush=True)
         print(f"    any of the ranked pool right (a perfect ranker): {s['alone_pool']:.1%} (folds "
               + ", ".join(f"{r['alone_pool']:.1%}" for r in rows) + ")", flush=True)
         if "ranked" in s:
             print(f"    the baseline ranked in (annotate --fallback ranked): {s['ranked']:.1%} ({s['ranked_worst']:.1%}), "
                   f"margin min {s['ranked_margin_worst']:+.1%}, {s['ranked_right']} images right (Pix2Pix alone "
-                  f"{s['alone_right']}); every checkpoint {s['every_ranked']:.1%}, better than the ranker alone on "
-                  f"{s['every_ranked_better']}, worse on {s['every_ranked_worse']}", flush=True)
+                  f"{s['alone_right']})" + (f"; every checkpoint {s['every_ranked']:.1%}, better than the ranker alone "
+                                            f"on {s['every_ranked_better']}, worse on {s['every_ranked_worse']}"
+                                            if "every_ranked" in s else ""), flush=True)
         b = by_shape(rows, objects)
         print("    per shape (all folds): " + "; ".join(
             f"{k if k != 'alone' else 'auto'} regular {b[k + '_regular']:.1%} irregular {b[k + '_irregular']:.1%}"
             for k in ("alone", "translate", "keep", "baseline")), flush=True)
         table.append(f"| {tag} | {s['alone']:.1%} ({s['alone_worst']:.1%}) | {s['fallback']:.1%} | "
                      f"{s['translate']:.1%} | {s['keep']:.1%} | {s['latest']:.1%} ({s['latest_worst']:.1%}) | "
-                     f"{s['every_votes']:.1%} / {s['every_learned']:.1%} | "
-                     f"{s['baseline']:.1%} ({s['baseline_worst']:.1%}) | {s['train_minutes_max']:.1f} |")
+                     + (f"{s['every_votes']:.1%} / {s['every_learned']:.1%} | " if "every_votes" in s else "| ")
+                     + f"{s['baseline']:.1%} ({s['baseline_worst']:.1%}) | {s['train_minutes_max']:.1f} |")
     if args.markdown:
         print("| recipe | Pix2Pix alone | + fallback | `--route translate` | `--route keep` | final weights | "
               "every checkpoint, votes / ranker | baseline | train min |\n|---|---|---|---|---|---|---|---|---|\n"
