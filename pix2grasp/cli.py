@@ -447,6 +447,9 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--translate-to", type=click.Choice(["centroid", "top"]), default="centroid", show_default=True,
               help="Where a translated label moves: the object's centroid, or, where depth is beside the image (or "
                    "in --depth), the centroid of the object's top (what stands at least 3/4 of its height).")
+@click.option("--top-span/--no-top-span", default=False, show_default=True,
+              help="With --translate-to top, the span limit judges the width of the object's top, where the label "
+                   "lands, not of its whole mask: a box lying on its side moves to its top however wide its side.")
 @click.option("--refine", "refine_mode", type=click.Choice(REFINES), default=None,
               help="'fixed': plate size and opening from the training medians; 'measured': opening from the object "
                    "mask across the grasp; 'none': the sizes as generated (best on real photos). Default: the "
@@ -470,8 +473,8 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--depth", "depth_dir", type=click.Path(), default=None,
               help="Folder of depth images, for images without depth beside them.")
 @_library_call
-def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_limit, seat, translate_to, refine_mode,
-             rank, support_weight, fallback, overlays, shard, device, batch_size, depth_dir, problems):
+def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_limit, seat, translate_to, top_span,
+             refine_mode, rank, support_weight, fallback, overlays, shard, device, batch_size, depth_dir, problems):
     """Label every image of IMAGES into OUT, with the bundled model or trained --checkpoint(s).
 
     OUT is a complete Cornell tree (images linked, cpos/cneg, d.tiff depth) with
@@ -481,8 +484,8 @@ def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_l
 
     s = annotate_(list(checkpoint), images, out, samples=samples, views=views, scales=_floats(scales, "--scales"),
                   route_mode=route_mode, span_limit=span_limit, seat=seat, translate_to=translate_to,
-                  refine_mode=refine_mode, rank=rank, support_weight=support_weight, overlays=overlays,
-                  shard=_shard(shard),
+                  top_span=top_span, refine_mode=refine_mode, rank=rank, support_weight=support_weight,
+                  overlays=overlays, shard=_shard(shard),
                   fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
                   depth_dir=depth_dir, problems=problems)
     click.echo(f"{s['images']} images: {s['labelled']} labelled, {s['rejected']} without a label; "
