@@ -399,9 +399,8 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
              span_limit: bool = True, seat: bool = True, translate_to: str = "centroid", top_span: bool = False,
-             overlays: bool = False,
-             shard: tuple[int, int] = (0, 1), fallback: str | None = "auto", device: str = "auto",
-             batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
+             overlays: bool = False, shard: tuple[int, int] = (0, 1), fallback: str | None = "auto",
+             device: str = "auto", batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
              progress: bool = True) -> dict:
     """Label a folder of new object images with a trained model.
 
@@ -534,8 +533,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
                                  median_w=cfg.median_w and cfg.median_w * to_first, fallback=fallback, ranker=ranker,
                                  support_weight=support_weight,
                                  max_opening=cfg.opening_p95 * to_first if span_limit and cfg.opening_p95 else None,
-                                 seat=seat, depth=depths[j] if cfg.depth_mask or to_top else None,
-                                 depth_mask=cfg.depth_mask, translate_to=translate_to, top_span=top_span)
+                                 seat=seat, depth=depths[j], depth_mask=cfg.depth_mask, translate_to=translate_to,
+                                 top_span=top_span)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()

@@ -42,8 +42,8 @@ import numpy as np
 
 from .geometry import wrap_angle
 
-__all__ = ["ObjectShape", "Foreground", "find_foreground", "pick_object", "object_mask", "height_above_table", "table_height", "object_top", "object_shape",
-           "centroid", "geometric_grasp", "grasp_prior"]
+__all__ = ["ObjectShape", "Foreground", "find_foreground", "pick_object", "object_mask", "height_above_table",
+           "table_height", "object_top", "object_shape", "centroid", "geometric_grasp", "grasp_prior"]
 
 
 #: Weight of the lightness difference in the colour distance: shadows change lightness, not hue.
