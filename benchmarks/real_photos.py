@@ -382,37 +382,53 @@ def keep_objects(rows: list[dict], share: float, seed: int = 0) -> list[dict]:
     return [r for r, k in zip(rows, kept) if k]
 
 
-def routing_accuracy(data: Path, rows: list[dict], depth_mask: bool = False, span: str | None = None) -> dict:
-    """The routing rule on each whole image against the hand labels, per label and overall.
+#: The masks and span limits ``routing_accuracy`` judges the rule with: (depth_mask, span) and how the report names them.
+ROUTING_VARIANTS = {(depth_mask, span): masks + how for (depth_mask, masks), (span, how) in product(
+    ((False, ""), (True, ", masks completed by depth")),
+    ((None, ""), ("mask", ", span limit"), ("top", ", span limit on the top")))}
 
-    ``depth_mask``: each mask completed by the image's depth (Cornell's ``d.tiff``), as ``pairs --depth-mask``
-    makes them. ``span``: with the span limit, judged on the whole mask (``mask``) or on the object's top
-    (``top``, ``annotate(translate_to='top', top_span=True)``); its widest opening is the 95th percentile of
-    every image's positive openings, standing in for each fold's model's ``opening_p95``. None: no span limit.
+
+def routing_accuracy(data: Path, rows: list[dict]) -> dict:
+    """The routing rule on each whole image against the hand labels, per label and overall, for each variant.
+
+    The variants (:data:`ROUTING_VARIANTS`): ``depth_mask``, each mask completed by the image's depth (Cornell's
+    ``d.tiff``), as ``pairs --depth-mask`` makes them; ``span``, the span limit judged on the whole mask (``mask``)
+    or on the object's top (``top``, ``annotate --translate-to top --top-span``), None: no span limit. The span
+    limit's widest opening is the 95th percentile of every image's positive openings, standing in for each fold's
+    model's ``opening_p95``. Each image is read, and each of its two foregrounds found, once.
     """
     from pix2grasp.annotator.routing import route
     from pix2grasp.datasets.cornell import read_cornell_rectangles
     from pix2grasp.datasets.geometry import corners_to_params
     from pix2grasp.datasets.images import read_depth, read_rgb
-    from pix2grasp.datasets.objects import object_mask, object_shape, object_top, table_height
+    from pix2grasp.datasets.objects import find_foreground, object_shape, object_top, pick_object
 
     src = next(p.parent for p in sorted(Path(data).rglob("pcd*r.png")))
-    got, openings = {}, []
+    shapes, openings = {}, []  # (depth_mask, image id) -> (the mask's shape, its top's minor extent or None)
     for r in rows:
         rgb, depth = read_rgb(src / f"{r['image_id']}r.png"), read_depth(src / f"{r['image_id']}d.tiff")
-        mask = object_mask(rgb, depth=depth if depth_mask else None)
-        top = object_top(mask, table_height(rgb, depth)) if span == "top" else None
-        got[r["image_id"]] = (object_shape(mask), object_shape(top).minor_length if top is not None else None)
+        for depth_mask in (False, True):
+            foreground = find_foreground(rgb, depth, complete=depth_mask)  # the height, with or without completing
+            mask = pick_object(foreground)
+            top = object_top(mask, foreground.height)
+            shapes[depth_mask, r["image_id"]] = object_shape(mask), (object_shape(top).minor_length
+                                                                      if top is not None else None)
         corners = read_cornell_rectangles(src / f"{r['image_id']}cpos.txt")
         openings.append(corners_to_params(corners[np.isfinite(corners).all(axis=(1, 2))])[:, 4])
-    widest = float(np.percentile(np.concatenate(openings), 95)) if span else None
-    got = {k: route(shape, max_width=widest, span=width)[0] for k, (shape, width) in got.items()}
-    out = {"all": float(np.mean([got[r["image_id"]] == r["shape"] for r in rows])), "widest": widest}
-    for kind in ("regular", "irregular"):
-        sel = [r for r in rows if r["shape"] == kind]
-        out[kind] = float(np.mean([got[r["image_id"]] == kind for r in sel]))
-        out[f"{kind}_images"] = len(sel)
-    out["wrong"] = sorted(r["image_id"] for r in rows if got[r["image_id"]] != r["shape"])
+    widest = float(np.percentile(np.concatenate(openings), 95))
+    out = {}
+    for depth_mask, span in ROUTING_VARIANTS:
+        got = {r["image_id"]: route(shapes[depth_mask, r["image_id"]][0], max_width=widest if span else None,
+                                    span=shapes[depth_mask, r["image_id"]][1] if span == "top" else None)[0]
+               for r in rows}
+        res = {"all": float(np.mean([got[r["image_id"]] == r["shape"] for r in rows])),
+               "widest": widest if span else None}
+        for kind in ("regular", "irregular"):
+            sel = [r for r in rows if r["shape"] == kind]
+            res[kind] = float(np.mean([got[r["image_id"]] == kind for r in sel]))
+            res[f"{kind}_images"] = len(sel)
+        res["wrong"] = sorted(r["image_id"] for r in rows if got[r["image_id"]] != r["shape"])
+        out[depth_mask, span] = res
     return out
 
 
@@ -767,10 +783,8 @@ def main():
     torch.set_num_threads(2)
     objects = read_objects()
     args.out.mkdir(parents=True, exist_ok=True)
-    for depth_mask, span in product(((False, ""), (True, ", masks completed by depth")),
-                                    ((None, ""), ("mask", ", span limit"), ("top", ", span limit on the top"))):
-        r = routing_accuracy(args.data, objects, depth_mask[0], span[0])
-        masks = depth_mask[1] + span[1] + (f" ({r['widest']:.0f} px)" if span[0] else "")
+    for variant, r in routing_accuracy(args.data, objects).items():
+        masks = ROUTING_VARIANTS[variant] + (f" ({r['widest']:.0f} px)" if r["widest"] else "")
         print(f"routing (whole image, hand labels{masks}): {r['all']:.1%} overall; regular {r['regular']:.1%} "
               f"of {r['regular_images']}, irregular {r['irregular']:.1%} of {r['irregular_images']}; "
               f"wrong: {' '.join(r['wrong'])}", flush=True)
