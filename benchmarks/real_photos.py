@@ -91,6 +91,11 @@ def _no_validation(seed: int, members: int = 1, annotate: dict | None = None, st
     return {**recipe, "annotate": annotate} if annotate else recipe
 
 
+#: The concavity the recipes' ``shallow`` rows count as solid (``annotate --max-concavity``), px: between the 2-4 px
+#: dents of the thin objects' ragged masks and the 9 px and deeper of the irregular ones below the solidity limit.
+SHALLOW = 6.0
+
+
 def _readme_recipe_sets(variant: str = "", steps: int = 1000, annotate: dict | None = None, **train) -> dict:
     """Rows of the README's recipe (three members, BatchNorm recomputed, ``annotate``'s defaults), one per seed set.
 
@@ -335,6 +340,9 @@ RECIPES = {
     # The same two on the README's recipe itself (colour masks; depth only for the top): its runs, no training.
     **_readme_recipe_sets(" top", annotate=dict(translate_to="top")),
     **_readme_recipe_sets(" top span", annotate=dict(translate_to="top", top_span=True)),
+    # The README's recipe with an object below the solidity limit counted as solid where its outline dents no deeper
+    # than SHALLOW (annotate --max-concavity): the thin objects whose masks a ragged edge thins. Its runs, no training.
+    **_readme_recipe_sets(" shallow", annotate=dict(max_concavity=SHALLOW)),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
@@ -382,10 +390,13 @@ def keep_objects(rows: list[dict], share: float, seed: int = 0) -> list[dict]:
     return [r for r, k in zip(rows, kept) if k]
 
 
-#: The masks and span limits ``routing_accuracy`` judges the rule with: (depth_mask, span) and how the report names them.
-ROUTING_VARIANTS = {(depth_mask, span): masks + how for (depth_mask, masks), (span, how) in product(
+#: The masks, span limits and dents ``routing_accuracy`` judges the rule with: (depth_mask, span, max_concavity) and
+#: how the report names them.
+ROUTING_VARIANTS = {(depth_mask, span, concavity): masks + how + dents
+                    for (depth_mask, masks), (span, how), (concavity, dents) in product(
     ((False, ""), (True, ", masks completed by depth")),
-    ((None, ""), ("mask", ", span limit"), ("top", ", span limit on the top")))}
+    ((None, ""), ("mask", ", span limit"), ("top", ", span limit on the top")),
+    ((None, ""), (SHALLOW, f", dents to {SHALLOW:g} px solid")))}
 
 
 def routing_accuracy(data: Path, rows: list[dict]) -> dict:
@@ -393,7 +404,8 @@ def routing_accuracy(data: Path, rows: list[dict]) -> dict:
 
     The variants (:data:`ROUTING_VARIANTS`): ``depth_mask``, each mask completed by the image's depth (Cornell's
     ``d.tiff``), as ``pairs --depth-mask`` makes them; ``span``, the span limit judged on the whole mask (``mask``)
-    or on the object's top (``top``, ``annotate --translate-to top --top-span``), None: no span limit. The span
+    or on the object's top (``top``, ``annotate --translate-to top --top-span``), None: no span limit;
+    ``max_concavity``, :func:`~pix2grasp.annotator.routing.route`'s (``annotate --max-concavity``). The span
     limit's widest opening is the 95th percentile of every image's positive openings, standing in for each fold's
     model's ``opening_p95``. Each image is read, and each of its two foregrounds found, once.
     """
@@ -417,9 +429,10 @@ def routing_accuracy(data: Path, rows: list[dict]) -> dict:
         openings.append(corners_to_params(corners[np.isfinite(corners).all(axis=(1, 2))])[:, 4])
     widest = float(np.percentile(np.concatenate(openings), 95))
     out = {}
-    for depth_mask, span in ROUTING_VARIANTS:
+    for depth_mask, span, concavity in ROUTING_VARIANTS:
         got = {r["image_id"]: route(shapes[depth_mask, r["image_id"]][0], max_width=widest if span else None,
-                                    span=shapes[depth_mask, r["image_id"]][1] if span == "top" else None)[0]
+                                    span=shapes[depth_mask, r["image_id"]][1] if span == "top" else None,
+                                    max_concavity=concavity)[0]
                for r in rows}
         res = {"all": float(np.mean([got[r["image_id"]] == r["shape"] for r in rows])),
                "widest": widest if span else None}
@@ -428,7 +441,7 @@ def routing_accuracy(data: Path, rows: list[dict]) -> dict:
             res[kind] = float(np.mean([got[r["image_id"]] == kind for r in sel]))
             res[f"{kind}_images"] = len(sel)
         res["wrong"] = sorted(r["image_id"] for r in rows if got[r["image_id"]] != r["shape"])
-        out[depth_mask, span] = res
+        out[depth_mask, span, concavity] = res
     return out
 
 

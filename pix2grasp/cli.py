@@ -450,6 +450,10 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--top-span/--no-top-span", default=False, show_default=True,
               help="With --translate-to top, the span limit judges the width of the object's top, where the label "
                    "lands, not of its whole mask: a box lying on its side moves to its top however wide its side.")
+@click.option("--max-concavity", type=click.FloatRange(0.0, None), default=None,
+              help="Px: with --route auto, an object below the solidity limit whose outline dents no deeper than this "
+                   "counts as solid (a thin object's ragged edge dents it 2-4 px; a U or a handle, tens). Default: "
+                   "solidity alone.")
 @click.option("--refine", "refine_mode", type=click.Choice(REFINES), default=None,
               help="'fixed': plate size and opening from the training medians; 'measured': opening from the object "
                    "mask across the grasp; 'none': the sizes as generated (best on real photos). Default: the "
@@ -474,7 +478,7 @@ def extract(generated, out, inputs, thickness, filled, problems):
               help="Folder of depth images, for images without depth beside them.")
 @_library_call
 def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_limit, seat, translate_to, top_span,
-             refine_mode, rank, support_weight, fallback, overlays, shard, device, batch_size, depth_dir, problems):
+             max_concavity, refine_mode, rank, support_weight, fallback, overlays, shard, device, batch_size, depth_dir, problems):
     """Label every image of IMAGES into OUT, with the bundled model or trained --checkpoint(s).
 
     OUT is a complete Cornell tree (images linked, cpos/cneg, d.tiff depth) with
@@ -484,7 +488,7 @@ def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_l
 
     s = annotate_(list(checkpoint), images, out, samples=samples, views=views, scales=_floats(scales, "--scales"),
                   route_mode=route_mode, span_limit=span_limit, seat=seat, translate_to=translate_to,
-                  top_span=top_span, refine_mode=refine_mode, rank=rank, support_weight=support_weight,
+                  top_span=top_span, max_concavity=max_concavity, refine_mode=refine_mode, rank=rank, support_weight=support_weight,
                   overlays=overlays, shard=_shard(shard),
                   fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
                   depth_dir=depth_dir, problems=problems)

@@ -217,6 +217,29 @@ def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(
         annotate(tiny_model, tiny_scenes / "01", "unused", translate_to="middle")
 
 
+def test_a_thin_object_with_a_ragged_mask_moves_to_its_centroid_with_a_dent_limit():
+    from pix2grasp.datasets.objects import centroid, object_mask, object_shape
+
+    img = np.full((240, 320, 3), 226, np.uint8)
+    img[60:180, 150:164] = (40, 40, 150)  # a pen 14 px wide, its outline bitten 4 px deep on both sides
+    for r in range(62, 172, 10):
+        img[r:r + 5, 150:154] = img[r + 5:r + 10, 160:164] = 226
+    mask = object_mask(img)
+    shape = object_shape(mask)
+    assert shape.solidity < 0.90 and 1.0 < shape.concavity <= 4.0  # the mask's closing smooths the bites
+    crop = SquareCrop.centred((157, 120), 200, 128)
+    style = RectangleStyle()
+    drawn = [draw_rectangles(crop.apply(img), crop.to_crop(params_to_corners([157, 90, 0.0, 14, 40])), style)]
+
+    def first(**kw):
+        return next(x for x in label_image(img, drawn, style, crop, refine_mode="none", **kw) if x.ok)
+
+    assert first().route == "keep" and first().params[:2] == pytest.approx([157, 90], abs=1.5)
+    moved = first(max_concavity=6.0)
+    assert moved.route == "translate" and moved.params[:2] == pytest.approx(centroid(mask), abs=1.0)
+    assert first(max_concavity=shape.concavity - 0.5).route == "keep"  # a dent past the limit: solidity decides
+
+
 def test_a_label_drawn_in_a_ring_s_hole_is_seated_on_the_rim_along_its_opening():
     img = np.full((240, 320, 3), 226, np.uint8)
     img[80:160, 120:200] = (150, 30, 40)

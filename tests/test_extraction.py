@@ -124,7 +124,11 @@ def test_object_mask_centroid_and_routing():
     cv2.rectangle(u_shape, (100, 60), (120, 180), (30, 30, 160), -1)
     cv2.rectangle(u_shape, (200, 60), (220, 180), (30, 30, 160), -1)
     cv2.rectangle(u_shape, (100, 160), (220, 180), (30, 30, 160), -1)
-    assert route(object_shape(object_mask(u_shape)))[0] == "irregular"
+    u = object_shape(object_mask(u_shape))
+    assert route(u)[0] == "irregular"
+    # Its slot dents it 100 px deep: no dent limit a ragged edge needs makes it solid.
+    assert u.concavity == pytest.approx(100, abs=3) and route(u, max_concavity=6.0)[0] == "irregular"
+    assert shape.concavity < 1.5  # the box: convex
 
 
 def _two_tone_box_on_a_tilted_table(white_half=True):

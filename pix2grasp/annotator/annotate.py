@@ -258,7 +258,8 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
                 median_w=None, fallback=None, max_labels=5, mask=None, filled=True,
                 ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT,
                 max_opening: float | None = None, seat: bool = True, depth=None, depth_mask: bool = False,
-                translate_to: str = "centroid", top_span: bool = False) -> list[Label]:
+                translate_to: str = "centroid", top_span: bool = False,
+                max_concavity: float | None = None) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -313,6 +314,10 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         With the top, ``max_opening`` judges the minor extent of the object's
         top, where a translated label lands, instead of the whole mask's
         (:func:`~.routing.route`'s ``span``).
+    max_concavity : float, optional
+        Px of ``image``: ``auto`` counts an object below the solidity limit
+        whose deepest dent is no deeper as solid (:func:`~.routing.route`'s
+        ``max_concavity``). None: solidity alone.
 
     Returns
     -------
@@ -367,7 +372,8 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
             shape = object_shape(obj)
             top_mask = object_top(obj, height) if height is not None else None
             top = object_shape(top_mask) if top_mask is not None else None
-            kind, why = route(shape, max_width=max_width, span=top.minor_length if top_span and top else None)
+            kind, why = route(shape, max_width=max_width, span=top.minor_length if top_span and top else None,
+                              max_concavity=max_concavity)
             do_translate = route_mode == "translate" or (route_mode == "auto" and kind == "regular")
             target = (top or shape).centroid if shape is not None else None
             p = translate_to_centroid(mean, target) if do_translate and target is not None else mean[None]
@@ -399,6 +405,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
              span_limit: bool = True, seat: bool = True, translate_to: str = "centroid", top_span: bool = False,
+             max_concavity: float | None = None,
              overlays: bool = False, shard: tuple[int, int] = (0, 1), fallback: str | None = "auto",
              device: str = "auto", batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
              progress: bool = True) -> dict:
@@ -466,6 +473,10 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     top_span : bool
         With ``translate_to='top'``, the span limit judges the width of the
         object's top rather than of its whole mask (:func:`label_image`).
+    max_concavity : float, optional
+        Px of each image: with ``route_mode='auto'``, an object whose mask
+        falls below the solidity limit but whose outline dents no deeper
+        counts as solid (:func:`~.routing.route`). None: solidity alone.
     fallback : {'auto', None, 'geometric', 'ranked'}
         See :func:`label_image`; ``ranked`` needs the model's ranker. ``auto``
         (the default): ``ranked`` where the labels are ordered by the model's
@@ -534,7 +545,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
                                  support_weight=support_weight,
                                  max_opening=cfg.opening_p95 * to_first if span_limit and cfg.opening_p95 else None,
                                  seat=seat, depth=depths[j], depth_mask=cfg.depth_mask, translate_to=translate_to,
-                                 top_span=top_span)
+                                 top_span=top_span, max_concavity=max_concavity)
             _write_image_result(out, Path(images), f, names[f], img, labels, overlays, model.style, depth_dir)
         bar.update(len(todo[start : start + batch_size]))
     bar.close()

@@ -56,7 +56,8 @@ TRANSLATE_TARGETS = ("centroid", "top")
 
 
 def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fraction: float = 0.02,
-          max_width: float | None = None, span: float | None = None) -> tuple[str, str]:
+          max_width: float | None = None, span: float | None = None,
+          max_concavity: float | None = None) -> tuple[str, str]:
     """Decide regular vs irregular from an object's shape.
 
     Parameters
@@ -92,6 +93,13 @@ def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fracti
     ('irregular', 'minor extent 20 px wider than 15 px')
     >>> route(object_shape(m), max_width=15.0, span=12.0)  # a top 12 px across
     ('regular', 'solid')
+    >>> u = m.copy(); u[10:22, 21:29] = False  # a U: a slot 12 px deep
+    >>> route(object_shape(u), max_concavity=6.0)
+    ('irregular', 'solidity 0.81')
+    >>> thin = np.zeros((50, 50), bool); thin[5:45, 20:25] = True  # 5 px wide, its edges ragged by a pixel
+    >>> thin[6:44:4, 24] = thin[8:44:4, 20] = False
+    >>> route(object_shape(thin)), route(object_shape(thin), max_concavity=6.0)
+    (('irregular', 'solidity 0.88'), ('regular', 'solidity 0.88, dents 1 px deep at most'))
     """
     if shape is None:
         return "irregular", "no object"
@@ -99,11 +107,14 @@ def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fracti
         return "irregular", f"holes {shape.hole_fraction:.0%} of area"
     if not shape.centroid_on_object:
         return "irregular", "centroid off the object"
-    if shape.solidity < min_solidity:
+    shallow = max_concavity is not None and shape.concavity <= max_concavity
+    if shape.solidity < min_solidity and not shallow:
         return "irregular", f"solidity {shape.solidity:.2f}"
     width = shape.minor_length if span is None else span
     if max_width is not None and width > max_width:
         return "irregular", f"minor extent {width:.0f} px wider than {max_width:.0f} px"
+    if shape.solidity < min_solidity:
+        return "regular", f"solidity {shape.solidity:.2f}, dents {shape.concavity:.0f} px deep at most"
     return "regular", "solid"
 
 

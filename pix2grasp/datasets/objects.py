@@ -411,7 +411,11 @@ class ObjectShape:
         Area of inner holes (contour hierarchy) over the object's area.
     centroid_on_object : bool
         Whether the centroid pixel belongs to the object (false for rings, U-shapes).
-    major_angle : float
+    concavity : float
+        Depth of the deepest dent in its outline, px: the farthest any point of
+        an outer contour lies inside an edge of that contour's convex hull
+        (0 for convex shapes). A mask's ragged edge dents it by a few pixels
+        however solid the object; a U, an L or a handle by tens. : float
         Direction of the principal axis (rad, y-down), from second moments.
     minor_length, major_length : float
         Extents across and along the principal axis, px.
@@ -422,9 +426,21 @@ class ObjectShape:
     solidity: float
     hole_fraction: float
     centroid_on_object: bool
+    concavity: float
     major_angle: float
     minor_length: float
     major_length: float
+
+
+def _deepest_dent(contour: np.ndarray) -> float:
+    """The deepest convexity defect of one contour (N, 1, 2) int32, px; 0 where it has none."""
+    if len(contour) < 4:
+        return 0.0
+    # OpenCV wants the hull's indices in contour order, which it does not always return them in.
+    hull = np.sort(cv2.convexHull(contour, returnPoints=False), axis=0)
+    defects = cv2.convexityDefects(contour, hull)
+    depths = np.zeros(0) if defects is None else defects.reshape(-1, 4)[:, 3]
+    return float(depths.max(initial=0)) / 256.0  # fixed point, 8 fractional bits
 
 
 def object_shape(mask: np.ndarray) -> ObjectShape | None:
@@ -440,6 +456,7 @@ def object_shape(mask: np.ndarray) -> ObjectShape | None:
     hull_area = sum(cv2.contourArea(cv2.convexHull(contours[k])) for k in outer)
     outer_area = sum(cv2.contourArea(contours[k]) for k in outer)
     hole_area = sum(cv2.contourArea(contours[k]) for k in holes)
+    concavity = max(_deepest_dent(contours[k]) for k in outer) if outer else 0.0
     solidity = float(min(1.0, (outer_area - hole_area) / hull_area)) if hull_area > 0 else 1.0
     h, w = m.shape
     on = bool(m[int(np.clip(c[1] - 0.5, 0, h - 1)), int(np.clip(c[0] - 0.5, 0, w - 1))])
@@ -457,6 +474,7 @@ def object_shape(mask: np.ndarray) -> ObjectShape | None:
         solidity=solidity,
         hole_fraction=float(hole_area / max(outer_area, 1.0)),
         centroid_on_object=on,
+        concavity=concavity,
         major_angle=angle,
         minor_length=float(proj_minor.max() - proj_minor.min() + 1),
         major_length=float(proj_major.max() - proj_major.min() + 1),
