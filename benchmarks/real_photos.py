@@ -343,6 +343,12 @@ RECIPES = {
     # The README's recipe with an object below the solidity limit counted as solid where its outline dents no deeper
     # than SHALLOW (annotate --max-concavity): the thin objects whose masks a ragged edge thins. Its runs, no training.
     **_readme_recipe_sets(" shallow", annotate=dict(max_concavity=SHALLOW)),
+    # ... and with depth masks and the top, with and without the span limit on the top: the depth-mask rows' runs.
+    **{name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
+       for variant, options in ((" depth mask top shallow", dict(translate_to="top", max_concavity=SHALLOW)),
+                                 (" depth mask top span shallow",
+                                  dict(translate_to="top", top_span=True, max_concavity=SHALLOW)))
+       for name, recipe in _readme_recipe_sets(variant, annotate=options).items()},
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
