@@ -12,6 +12,15 @@ position): rings, frames, cups seen from above, U-shapes and most
 non-convex meshes, whose centroid may lie in free space, and objects wider
 than the jaws open, whose only grasps are at their edges.
 
+**The dent limit.** A thin object's mask, its edge ragged by a few pixels,
+loses a tenth of its hull and falls below the solidity limit. With
+``max_concavity`` such an object counts as solid where no dent in its outline
+(``ObjectShape.concavity``) is deeper; a U, an L or a handle dents it by tens
+of pixels. ``annotate --max-concavity 6`` routes the real Cornell photos as
+their hand labels do on 86.7 % of them, against 78.3 % by solidity alone; it
+is off by default because no label got better: the five thin objects' images
+it moves were right where the generator drew them too.
+
 **The span limit.** A rectangle moved to the centroid keeps its angle and
 opening, so it can only be right where the jaws close across the object there.
 ``annotate`` passes as ``max_width`` the widest opening its model was trained
