@@ -478,7 +478,8 @@ def extract(generated, out, inputs, thickness, filled, problems):
               help="Folder of depth images, for images without depth beside them.")
 @_library_call
 def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_limit, seat, translate_to, top_span,
-             max_concavity, refine_mode, rank, support_weight, fallback, overlays, shard, device, batch_size, depth_dir, problems):
+             max_concavity, refine_mode, rank, support_weight, fallback, overlays, shard, device, batch_size, depth_dir,
+             problems):
     """Label every image of IMAGES into OUT, with the bundled model or trained --checkpoint(s).
 
     OUT is a complete Cornell tree (images linked, cpos/cneg, d.tiff depth) with
@@ -488,8 +489,8 @@ def annotate(images, out, checkpoint, samples, views, scales, route_mode, span_l
 
     s = annotate_(list(checkpoint), images, out, samples=samples, views=views, scales=_floats(scales, "--scales"),
                   route_mode=route_mode, span_limit=span_limit, seat=seat, translate_to=translate_to,
-                  top_span=top_span, max_concavity=max_concavity, refine_mode=refine_mode, rank=rank, support_weight=support_weight,
-                  overlays=overlays, shard=_shard(shard),
+                  top_span=top_span, max_concavity=max_concavity, refine_mode=refine_mode, rank=rank,
+                  support_weight=support_weight, overlays=overlays, shard=_shard(shard),
                   fallback=None if fallback == "none" else fallback, device=device, batch_size=batch_size,
                   depth_dir=depth_dir, problems=problems)
     click.echo(f"{s['images']} images: {s['labelled']} labelled, {s['rejected']} without a label; "

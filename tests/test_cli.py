@@ -86,7 +86,7 @@ def test_paper_and_a_contradicting_flag_is_an_error(pipeline, tmp_path):
 
 def test_annotate_calibrate_and_check_commands(pipeline, tmp_path):
     out = _ok(["annotate", pipeline / "scenes", tmp_path / "ann", "--checkpoint", pipeline / "run", "--views", 1,
-               "--fallback", "geometric", "--route", "translate", "--refine", "measured"])
+               "--fallback", "geometric", "--route", "translate", "--refine", "measured", "--max-concavity", 6])
     assert "4 images: 4 labelled" in out
     out = _ok(["calibrate", "--simulate", "--count", 12, "--out", tmp_path / "calib.json"])
     assert "R_T_C from 12 pairs" in out and "against the true camera pose" in out
