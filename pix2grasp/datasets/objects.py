@@ -415,7 +415,8 @@ class ObjectShape:
         Depth of the deepest dent in its outline, px: the farthest any point of
         an outer contour lies inside an edge of that contour's convex hull
         (0 for convex shapes). A mask's ragged edge dents it by a few pixels
-        however solid the object; a U, an L or a handle by tens. : float
+        however solid the object; a U, an L or a handle by tens.
+    major_angle : float
         Direction of the principal axis (rad, y-down), from second moments.
     minor_length, major_length : float
         Extents across and along the principal axis, px.
