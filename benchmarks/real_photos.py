@@ -107,6 +107,12 @@ def _readme_recipe_sets(variant: str = "", steps: int = 1000, annotate: dict | N
             for seed, sets in _SEED_SETS}
 
 
+def _depth_mask_sets(variant: str, annotate: dict | None = None) -> dict:
+    """:func:`_readme_recipe_sets` on pairs whose object masks are completed by depth (``pairs --depth-mask``)."""
+    return {name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
+            for name, recipe in _readme_recipe_sets(variant, annotate=annotate).items()}
+
+
 #: The README's recipe (``train``'s and ``annotate``'s defaults), one row per seed set: its four draws.
 README_SETS = _readme_recipe_sets()
 
@@ -326,17 +332,13 @@ RECIPES = {
        for k, (name, recipe) in enumerate(_readme_recipe_sets(" half the objects").items())},
     # The README's recipe with each object mask completed by Cornell's depth (pairs --depth-mask; annotate and the
     # baseline follow the model): the white cereal box's top strip, where its grasps close, is table-white.
-    **{name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
-       for name, recipe in _readme_recipe_sets(" depth mask").items()},
+    **_depth_mask_sets(" depth mask"),
     # ... and each translated label moved to the centroid of its object's top, where it stands highest (annotate
     # --translate-to top): the depth-mask rows' runs, no training of their own.
-    **{name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
-       for name, recipe in _readme_recipe_sets(" depth mask top", annotate=dict(translate_to="top")).items()},
+    **_depth_mask_sets(" depth mask top", annotate=dict(translate_to="top")),
     # ... and the span limit judging the top's width, where those labels land (annotate(top_span=True)), not the
     # whole mask's: a box lying on its side is grasped across its top however wide its side face.
-    **{name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
-       for name, recipe in _readme_recipe_sets(" depth mask top span",
-                                               annotate=dict(translate_to="top", top_span=True)).items()},
+    **_depth_mask_sets(" depth mask top span", annotate=dict(translate_to="top", top_span=True)),
     # The same two on the README's recipe itself (colour masks; depth only for the top): its runs, no training.
     **_readme_recipe_sets(" top", annotate=dict(translate_to="top")),
     **_readme_recipe_sets(" top span", annotate=dict(translate_to="top", top_span=True)),
@@ -344,11 +346,9 @@ RECIPES = {
     # than SHALLOW (annotate --max-concavity): the thin objects whose masks a ragged edge thins. Its runs, no training.
     **_readme_recipe_sets(" shallow", annotate=dict(max_concavity=SHALLOW)),
     # ... and with depth masks and the top, with and without the span limit on the top: the depth-mask rows' runs.
-    **{name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
-       for variant, options in ((" depth mask top shallow", dict(translate_to="top", max_concavity=SHALLOW)),
-                                 (" depth mask top span shallow",
-                                  dict(translate_to="top", top_span=True, max_concavity=SHALLOW)))
-       for name, recipe in _readme_recipe_sets(variant, annotate=options).items()},
+    **_depth_mask_sets(" depth mask top shallow", annotate=dict(translate_to="top", max_concavity=SHALLOW)),
+    **_depth_mask_sets(" depth mask top span shallow",
+                       annotate=dict(translate_to="top", top_span=True, max_concavity=SHALLOW)),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
