@@ -81,6 +81,9 @@ _ANNOTATE_DEFAULTS = dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True
 _BUNDLED_ANNOTATE = {**_ANNOTATE_DEFAULTS, "span_limit": False}
 #: The README recipe's four seed sets: each one's first seed, and what its rows' names add.
 _SEED_SETS = ((0, ""), (3, " seeds 3-5"), (6, " seeds 6-8"), (9, " seeds 9-11"))
+#: Seed sets drawn after every recipe was chosen on the four above: a test of a recipe picked on those, not a
+#: fifth draw to pick on.
+_FRESH_SEED_SETS = ((12, " seeds 12-14"), (15, " seeds 15-17"))
 
 
 def _no_validation(seed: int, members: int = 1, annotate: dict | None = None, steps: int = 1000, **train) -> dict:
@@ -96,21 +99,23 @@ def _no_validation(seed: int, members: int = 1, annotate: dict | None = None, st
 SHALLOW = 6.0
 
 
-def _readme_recipe_sets(variant: str = "", steps: int = 1000, annotate: dict | None = None, **train) -> dict:
+def _readme_recipe_sets(variant: str = "", steps: int = 1000, annotate: dict | None = None,
+                        seed_sets: tuple = _SEED_SETS, **train) -> dict:
     """Rows of the README's recipe (three members, BatchNorm recomputed, ``annotate``'s defaults), one per seed set.
 
-    ``variant`` ends each row's name; ``steps``, ``annotate`` (over the defaults) and ``train`` change the recipe.
+    ``variant`` ends each row's name; ``steps``, ``annotate`` (over the defaults) and ``train`` change the recipe;
+    ``seed_sets`` holds (first seed, what the name adds) pairs.
     """
     return {f"region sizes-as-drawn 3 seeds {steps} steps no validation{sets} scales 0.8,1 support 1 span limit seat "
             f"batchnorm{variant}": _no_validation(seed, members=3, steps=steps, bn_batches=100,
                                                   annotate={**_ANNOTATE_DEFAULTS, **(annotate or {})}, **train)
-            for seed, sets in _SEED_SETS}
+            for seed, sets in seed_sets}
 
 
-def _depth_mask_sets(variant: str, annotate: dict | None = None) -> dict:
+def _depth_mask_sets(variant: str, annotate: dict | None = None, seed_sets: tuple = _SEED_SETS) -> dict:
     """:func:`_readme_recipe_sets` on pairs whose object masks are completed by depth (``pairs --depth-mask``)."""
     return {name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
-            for name, recipe in _readme_recipe_sets(variant, annotate=annotate).items()}
+            for name, recipe in _readme_recipe_sets(variant, annotate=annotate, seed_sets=seed_sets).items()}
 
 
 #: The README's recipe (``train``'s and ``annotate``'s defaults), one row per seed set: its four draws.
@@ -349,6 +354,13 @@ RECIPES = {
     **_depth_mask_sets(" depth mask top shallow", annotate=dict(translate_to="top", max_concavity=SHALLOW)),
     **_depth_mask_sets(" depth mask top span shallow",
                        annotate=dict(translate_to="top", top_span=True, max_concavity=SHALLOW)),
+    # The README's recipe and the best of its variants above (depth masks, the top, the dent limit), each put together
+    # after its parts' numbers on the four seed sets, trained again on fresh seeds: does that lead hold on draws no
+    # choice was made on? Plain depth masks over the same runs, for the parts.
+    **_readme_recipe_sets(seed_sets=_FRESH_SEED_SETS),
+    **_depth_mask_sets(" depth mask top shallow", annotate=dict(translate_to="top", max_concavity=SHALLOW),
+                       seed_sets=_FRESH_SEED_SETS),
+    **_depth_mask_sets(" depth mask", seed_sets=_FRESH_SEED_SETS),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
