@@ -336,8 +336,9 @@ RECIPES = {
     **{name: {**recipe, "pairs": {**recipe["pairs"], "objects": 0.5, "objects_seed": k}}
        for k, (name, recipe) in enumerate(_readme_recipe_sets(" half the objects").items())},
     # The README's recipe with each object mask completed by Cornell's depth (pairs --depth-mask; annotate and the
-    # baseline follow the model): the white cereal box's top strip, where its grasps close, is table-white.
-    **_depth_mask_sets(" depth mask"),
+    # baseline follow the model): the white cereal box's top strip, where its grasps close, is table-white. On the
+    # fresh seeds too, over the runs of the depth-mask, top and shallow rows below.
+    **_depth_mask_sets(" depth mask", seed_sets=_SEED_SETS + _FRESH_SEED_SETS),
     # ... and each translated label moved to the centroid of its object's top, where it stands highest (annotate
     # --translate-to top): the depth-mask rows' runs, no training of their own.
     **_depth_mask_sets(" depth mask top", annotate=dict(translate_to="top")),
@@ -351,16 +352,15 @@ RECIPES = {
     # than SHALLOW (annotate --max-concavity): the thin objects whose masks a ragged edge thins. Its runs, no training.
     **_readme_recipe_sets(" shallow", annotate=dict(max_concavity=SHALLOW)),
     # ... and with depth masks and the top, with and without the span limit on the top: the depth-mask rows' runs.
-    **_depth_mask_sets(" depth mask top shallow", annotate=dict(translate_to="top", max_concavity=SHALLOW)),
+    # The first also on the fresh seeds, where it trains those runs.
+    **_depth_mask_sets(" depth mask top shallow", annotate=dict(translate_to="top", max_concavity=SHALLOW),
+                       seed_sets=_SEED_SETS + _FRESH_SEED_SETS),
     **_depth_mask_sets(" depth mask top span shallow",
                        annotate=dict(translate_to="top", top_span=True, max_concavity=SHALLOW)),
-    # The README's recipe and the best of its variants above (depth masks, the top, the dent limit), each put together
-    # after its parts' numbers on the four seed sets, trained again on fresh seeds: does that lead hold on draws no
-    # choice was made on? Plain depth masks over the same runs, for the parts.
+    # The README's recipe on fresh seeds, the twin of the depth-mask, top and shallow rows' fresh seeds above (that
+    # combination was put together after its parts' numbers on the four seed sets): does its lead hold on draws no
+    # choice was made on?
     **_readme_recipe_sets(seed_sets=_FRESH_SEED_SETS),
-    **_depth_mask_sets(" depth mask top shallow", annotate=dict(translate_to="top", max_concavity=SHALLOW),
-                       seed_sets=_FRESH_SEED_SETS),
-    **_depth_mask_sets(" depth mask", seed_sets=_FRESH_SEED_SETS),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
