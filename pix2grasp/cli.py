@@ -10,6 +10,7 @@ import sys
 
 import click
 
+from .annotator.routing import MAX_CONCAVITY
 from .datasets.problems import InputError, Problems
 from .datasets.ranking import SUPPORT_WEIGHT
 from .generators.pix2pix.config import HEADS, PAPER, PAPER_SCALE, RANKS, RECIPE_FIELDS, REFINES, SCALES, TrainConfig
@@ -226,9 +227,10 @@ def scenes(out, count, seed, camera, categories, workers, preview, check, stroke
 @click.option("--val-fraction", default=0.1, show_default=True, help="Share of images (or objects) for val/.")
 @click.option("--test-fraction", default=0.0, show_default=True, help="Share of images (or objects) for test/.")
 @click.option("--seed", default=0, show_default=True, help="Seed of the split.")
-@click.option("--depth-mask/--no-depth-mask", default=False, show_default=True,
+@click.option("--depth-mask/--no-depth-mask", default=True, show_default=True,
               help="Complete each object mask by the image's depth where it has one (white objects on a white "
-                   "table); a model trained on these pairs does the same in annotate.")
+                   "table; images without depth keep the colour mask); a model trained on these pairs does the same "
+                   "in annotate.")
 @_library_call
 def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fraction, test_fraction, seed,
           depth_mask, problems):
@@ -444,16 +446,17 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--seat/--no-seat", default=True, show_default=True,
               help="A label drawn with its centre off the object (in a hole, past an edge) moves along its opening "
                    "onto the nearest stretch of the object; the table's seat_shift column says how far (px).")
-@click.option("--translate-to", type=click.Choice(["centroid", "top"]), default="centroid", show_default=True,
-              help="Where a translated label moves: the object's centroid, or, where depth is beside the image (or "
-                   "in --depth), the centroid of the object's top (what stands at least 3/4 of its height).")
+@click.option("--translate-to", type=click.Choice(["top", "centroid"]), default="top", show_default=True,
+              help="Where a translated label moves: where depth is beside the image (or in --depth), the centroid of "
+                   "the object's top (what stands at least 3/4 of its height; without depth, the centroid), or the "
+                   "object's centroid (the paper's).")
 @click.option("--top-span/--no-top-span", default=False, show_default=True,
               help="With --translate-to top, the span limit judges the width of the object's top, where the label "
                    "lands, not of its whole mask: a box lying on its side moves to its top however wide its side.")
-@click.option("--max-concavity", type=click.FloatRange(0.0, None), default=None,
+@click.option("--max-concavity", type=click.FloatRange(0.0, None), default=MAX_CONCAVITY, show_default=True,
               help="Px: with --route auto, an object below the solidity limit whose outline dents no deeper than this "
-                   "counts as solid (a thin object's ragged edge dents it 2-4 px; a U or a handle, tens). Default: "
-                   "solidity alone.")
+                   "counts as solid (a thin object's ragged edge dents it 2-4 px; a U or a handle, tens). 0: solidity "
+                   "alone (the paper's rule).")
 @click.option("--refine", "refine_mode", type=click.Choice(REFINES), default=None,
               help="'fixed': plate size and opening from the training medians; 'measured': opening from the object "
                    "mask across the grasp; 'none': the sizes as generated (best on real photos). Default: the "

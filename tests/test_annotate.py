@@ -1,5 +1,6 @@
 import json
 import shutil
+from dataclasses import replace
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -209,7 +210,9 @@ def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(
     # annotate reads the depth it needs even for a model that takes none, and names a bad target.
     model = Pix2PixModel(tiny_model, device="cpu")
     image = sorted((tiny_scenes / "01").glob("*r.png"))[0]
-    assert not model.config.depth_mask and not model.config.depth_channel
+    assert model.config.depth_mask and not model.config.depth_channel  # pairs' default: masks completed by depth
+    assert model.read_batch([image], None)[2][0] is not None
+    model.config = replace(model.config, depth_mask=False)  # as if trained on pairs --no-depth-mask
     assert model.read_batch([image], None)[2] == [None]
     read = model.read_batch([image], None, with_depth=True)[2][0]
     assert read is not None and read.shape == read_rgb(image).shape[:2]

@@ -24,23 +24,50 @@ def test_every_option_has_help():
     assert not missing
 
 
+def _readme():
+    from pathlib import Path
+
+    return (Path(__file__).resolve().parents[1] / "README.md").read_text()
+
+
+def _parse(command: str, flags: str):
+    """``command`` (two arguments, then ``flags``) parsed by click: its context and the options the flags name."""
+    ctx = main.commands[command].make_context(command, ["A", "B", *flags.split()])
+    named = {p.name for p in main.commands[command].params
+             if isinstance(p, click.Option) and ctx.get_parameter_source(p.name) == click.core.ParameterSource.COMMANDLINE}
+    return ctx, named
+
+
 def test_the_readme_names_the_default_recipe():
     from dataclasses import fields
-    from pathlib import Path
 
     from pix2grasp.generators.pix2pix.config import PAPER_SCALE, RECIPE_FIELDS
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    flags = re.search(r"`train`'s defaults are this recipe:\s*`([^`]+)`", readme).group(1).split()
-    ctx = main.commands["train"].make_context("train", ["PAIRS", "RUN", *flags])
-    named = {p.name for p in main.commands["train"].params
-             if isinstance(p, click.Option) and ctx.get_parameter_source(p.name) == click.core.ParameterSource.COMMANDLINE}
+    flags = re.search(r"`train`'s defaults are this recipe:\s*`([^`]+)`", _readme()).group(1)
+    ctx, named = _parse("train", flags)
     assert named >= set(RECIPE_FIELDS) | set(PAPER_SCALE) | {"depth_channel"}
     defaults = TrainConfig()
     for name in named:
         value = ctx.params[name] if name != "patch" else int(ctx.params[name])
         assert value == getattr(defaults, name), name
     assert {f.name for f in fields(TrainConfig)} >= named
+
+
+def test_the_readme_names_the_pairs_and_annotate_defaults_of_the_recipe():
+    import inspect
+
+    from pix2grasp.annotator.annotate import annotate
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
+
+    found = re.search(r"`pairs`' defaults add to it: `([^`]+)`, and `annotate`'s: `([^`]+)`", _readme())
+    assert found, "the README no longer names pairs' and annotate's part of the recipe"
+    for command, flags, api in (("pairs", found.group(1), make_pairs), ("annotate", found.group(2), annotate)):
+        ctx, named = _parse(command, flags)
+        assert named, command
+        signature = inspect.signature(api).parameters
+        for name in named:
+            option = next(p for p in main.commands[command].params if p.name == name)
+            assert ctx.params[name] == option.default == signature[name].default, (command, name)
 
 
 def test_train_options_are_the_configs_defaults():

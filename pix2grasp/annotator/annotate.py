@@ -61,7 +61,7 @@ from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_sh
 from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entry
 from ..generators.pix2pix.config import SCALES
 from .extraction import extract_pose
-from .routing import ROUTES, TRANSLATE_TARGETS, refine, route, seat_on_object, translate_to_centroid
+from .routing import MAX_CONCAVITY, ROUTES, TRANSLATE_TARGETS, refine, route, seat_on_object, translate_to_centroid
 
 __all__ = ["Label", "extract_folder", "annotate", "cluster_candidates", "extract_candidates", "vote", "label_image",
            "write_baseline", "RANK_POOL", "FALLBACKS"]
@@ -307,8 +307,9 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         Complete the object masks found here by ``depth`` (a model trained on
         pairs made with ``depth_mask``).
     translate_to : {'centroid', 'top'}
-        Where a translated label moves: its object's centroid, or, with
-        ``depth``, the centroid of the object's top
+        Where a translated label moves: its object's centroid (here the
+        default; :func:`annotate`'s is the top), or, with ``depth``, the
+        centroid of the object's top
         (:func:`~pix2grasp.datasets.objects.object_top`) where it has one.
     top_span : bool
         With the top, ``max_opening`` judges the minor extent of the object's
@@ -317,7 +318,8 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     max_concavity : float, optional
         Px of ``image``: ``auto`` counts an object below the solidity limit
         whose deepest dent is no deeper as solid (:func:`~.routing.route`'s
-        ``max_concavity``). None: solidity alone.
+        ``max_concavity``). None or 0: solidity alone (here the default, as
+        validation in training routes; :func:`annotate`'s is 6 px).
 
     Returns
     -------
@@ -404,8 +406,8 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
-             span_limit: bool = True, seat: bool = True, translate_to: str = "centroid", top_span: bool = False,
-             max_concavity: float | None = None,
+             span_limit: bool = True, seat: bool = True, translate_to: str = "top", top_span: bool = False,
+             max_concavity: float | None = MAX_CONCAVITY,
              overlays: bool = False, shard: tuple[int, int] = (0, 1), fallback: str | None = "auto",
              device: str = "auto", batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
              progress: bool = True) -> dict:
@@ -465,18 +467,27 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
         Move a label drawn with its centre off its object along its opening
         onto it (:func:`~.routing.seat_on_object`); the label's ``seat_shift``
         column says how far, px.
-    translate_to : {'centroid', 'top'}
-        Where a translated label moves: the object's centroid (the paper's
-        eq. 10), or, for an image with depth beside it, the centroid of the
-        object's top (:func:`~pix2grasp.datasets.objects.object_top`;
-        without depth, the centroid).
+    translate_to : {'top', 'centroid'}
+        Where a translated label moves: for an image with depth beside it (or
+        in ``depth_dir``), the centroid of the object's top
+        (:func:`~pix2grasp.datasets.objects.object_top`; the default, and
+        without depth the centroid), or the object's centroid (the paper's
+        eq. 10).
     top_span : bool
         With ``translate_to='top'``, the span limit judges the width of the
         object's top rather than of its whole mask (:func:`label_image`).
     max_concavity : float, optional
         Px of each image: with ``route_mode='auto'``, an object whose mask
         falls below the solidity limit but whose outline dents no deeper
-        counts as solid (:func:`~.routing.route`). None: solidity alone.
+        counts as solid (:func:`~.routing.route`; default
+        :data:`~.routing.MAX_CONCAVITY`, 6 px). None or 0: solidity alone
+        (the paper's rule, with ``translate_to='centroid'``).
+
+        The top and the dent limit, with a model trained on pairs whose masks
+        depth completed (``make_pairs(depth_mask=True)``, the default), are
+        the recipe that won on the real-photo benchmark's fresh seeds: 102
+        against 94 of 120 held-out images for Pix2Pix alone, 313 against 299
+        of 360 over six seed sets (``benchmarks/real_photos.py``).
     fallback : {'auto', None, 'geometric', 'ranked'}
         See :func:`label_image`; ``ranked`` needs the model's ranker. ``auto``
         (the default): ``ranked`` where the labels are ordered by the model's

@@ -16,10 +16,12 @@ than the jaws open, whose only grasps are at their edges.
 loses a tenth of its hull and falls below the solidity limit. With
 ``max_concavity`` such an object counts as solid where no dent in its outline
 (``ObjectShape.concavity``) is deeper; a U, an L or a handle dents it by tens
-of pixels. ``annotate --max-concavity 6`` routes the real Cornell photos as
-their hand labels do on 86.7 % of them, against 78.3 % by solidity alone; it
-is off by default because no label got better: the five thin objects' images
-it moves were right where the generator drew them too.
+of pixels. With 6 px (:data:`MAX_CONCAVITY`, ``annotate``'s default since
+2026-12-22) the rule routes the real Cornell photos as their hand labels do on
+86.7 % of them, against 78.3 % by solidity alone (90.0 % with masks completed by
+depth); on its own it changes no label there, since the generator draws the
+thin objects' labels about their middles, but with depth masks and the top it
+is part of the recipe that won on fresh seeds (``benchmarks/real_photos.py``).
 
 **The span limit.** A rectangle moved to the centroid keeps its angle and
 opening, so it can only be right where the jaws close across the object there.
@@ -39,8 +41,8 @@ line meets none of it, stays. ``annotate`` seats its labels after ordering
 them: the ranker and the votes judge what the generator drew, the seat
 corrects where the chosen label lands.
 
-**The top.** Where depth is beside the image, ``annotate --translate-to top``
-moves a regular object's label to the centroid of its top
+**The top.** Where depth is beside the image, ``annotate`` (``--translate-to
+top``, its default since 2026-12-22) moves a regular object's label to the centroid of its top
 (:func:`~pix2grasp.datasets.objects.object_top`) rather than of its whole
 mask: a box lying on its side shows a side face below its top, the mask's
 centroid falls on that face, and the jaws close across the top. With
@@ -57,11 +59,15 @@ from ..datasets.geometry import H, THETA, W
 from ..datasets.objects import ObjectShape
 from ..generators.pix2pix.config import REFINES
 
-__all__ = ["route", "translate_to_centroid", "seat_on_object", "refine", "ROUTES", "TRANSLATE_TARGETS"]
+__all__ = ["route", "translate_to_centroid", "seat_on_object", "refine", "ROUTES", "TRANSLATE_TARGETS",
+           "MAX_CONCAVITY"]
 
 ROUTES = ("auto", "translate", "keep")
 #: Where a translated label moves: the object's centroid, or its top's (with depth).
 TRANSLATE_TARGETS = ("centroid", "top")
+#: ``annotate``'s dent limit, px (``max_concavity``): between the 2-4 px dents that a ragged edge cuts into a thin
+#: object's mask and the 9 px and deeper of the real photos' irregular objects below the solidity limit.
+MAX_CONCAVITY = 6.0
 
 
 def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fraction: float = 0.02,
@@ -84,6 +90,10 @@ def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fracti
         Px: the extent ``max_width`` judges, where it is not the whole
         object's (the minor extent of its top, when labels move to the top's
         centroid). None: ``shape.minor_length``.
+    max_concavity : float, optional
+        Px: an object below ``min_solidity`` whose deepest dent
+        (``shape.concavity``) is no deeper counts as solid (``annotate``'s
+        default, :data:`MAX_CONCAVITY`). None or 0: solidity alone.
 
     Returns
     -------
@@ -116,7 +126,7 @@ def route(shape: ObjectShape | None, min_solidity: float = 0.90, max_hole_fracti
         return "irregular", f"holes {shape.hole_fraction:.0%} of area"
     if not shape.centroid_on_object:
         return "irregular", "centroid off the object"
-    shallow = max_concavity is not None and shape.concavity <= max_concavity
+    shallow = bool(max_concavity) and shape.concavity <= max_concavity  # None or 0: solidity alone
     if shape.solidity < min_solidity and not shallow:
         return "irregular", f"solidity {shape.solidity:.2f}"
     width = shape.minor_length if span is None else span

@@ -123,7 +123,7 @@ def nearest_to_centre(corners: np.ndarray) -> int:
 def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size: int = 300,
                style: RectangleStyle = RectangleStyle(), targets: str = "all", split: str = "image",
                val_fraction: float = 0.1, test_fraction: float = 0.0, seed: int = 0, problems: Problems | None = None,
-               progress: bool = True, depth_mask: bool = False) -> dict:
+               progress: bool = True, depth_mask: bool = True) -> dict:
     """Write Pix2Pix pairs for every positive rectangle of a dataset.
 
     Parameters
@@ -147,7 +147,9 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
         Seed of the split.
     depth_mask : bool
         Complete each image's object mask (crop placement, the mask channel,
-        the ranker's masks) by its depth where it has one.
+        the ranker's masks) by its depth where it has one (the default since
+        2026-12-22: a white object on a white table is found by its height);
+        an image without depth keeps its colour mask.
 
     Returns
     -------
