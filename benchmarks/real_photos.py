@@ -50,7 +50,7 @@ Run (one torch job at a time on a 2-core machine):
 
 Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds (``--rescore`` scores
 them again from their cached runs, for columns added since). ``--reach`` trains nothing: it takes finished
-rows as draws of one recipe (by default the README recipe's four seed sets) and prints how often a new
+rows as draws of one recipe (by default the README recipe's six seed sets) and prints how often a new
 training would clear the baseline + 15 points on each fold and on every fold (:func:`clear_chance`).
 """
 
@@ -75,11 +75,12 @@ OBJECTS = HERE / "cornell_objects.csv"
 _PAIRS = dict(crop_size=200, size=128)
 _MEDIANS = dict(head="region", refine="fixed")
 _PRETRAIN = dict(scenes=400, steps=1500)
-#: annotate's defaults since 2026-12-18 (two crops, the votes beside the ranker, the span limit, the seat), for the
-#: rows that name them all; the bundled model's rows leave the span limit out, as it ships.
+#: annotate's defaults from 2026-12-18 (two crops, the votes beside the ranker, the span limit, the seat), for the
+#: rows that name them all; the bundled model's rows leave the span limit out, as it ships. The top and the dent
+#: limit, defaults since 2026-12-22, are named by the rows that have them (``top``, ``shallow``).
 _ANNOTATE_DEFAULTS = dict(scales=(0.8, 1.0), support_weight=1.0, span_limit=True, seat=True)
 _BUNDLED_ANNOTATE = {**_ANNOTATE_DEFAULTS, "span_limit": False}
-#: The README recipe's four seed sets: each one's first seed, and what its rows' names add.
+#: The three-member recipe's four seed sets: each one's first seed, and what its rows' names add.
 _SEED_SETS = ((0, ""), (3, " seeds 3-5"), (6, " seeds 6-8"), (9, " seeds 9-11"))
 #: Seed sets drawn after every recipe was chosen on the four above: a test of a recipe picked on those, not a
 #: fifth draw to pick on.
@@ -94,14 +95,10 @@ def _no_validation(seed: int, members: int = 1, annotate: dict | None = None, st
     return {**recipe, "annotate": annotate} if annotate else recipe
 
 
-#: The concavity the recipes' ``shallow`` rows count as solid (``annotate --max-concavity``), px: between the 2-4 px
-#: dents of the thin objects' ragged masks and the 9 px and deeper of the irregular ones below the solidity limit.
-SHALLOW = 6.0
-
-
-def _readme_recipe_sets(variant: str = "", steps: int = 1000, annotate: dict | None = None,
+def _three_member_sets(variant: str = "", steps: int = 1000, annotate: dict | None = None,
                         seed_sets: tuple = _SEED_SETS, **train) -> dict:
-    """Rows of the README's recipe (three members, BatchNorm recomputed, ``annotate``'s defaults), one per seed set.
+    """Rows of the three-member recipe (BatchNorm recomputed, colour masks, :data:`_ANNOTATE_DEFAULTS`), one per seed
+    set: the README's recipe until 2026-12-22, when depth masks, the top and the dent limit joined it.
 
     ``variant`` ends each row's name; ``steps``, ``annotate`` (over the defaults) and ``train`` change the recipe;
     ``seed_sets`` holds (first seed, what the name adds) pairs.
@@ -112,14 +109,27 @@ def _readme_recipe_sets(variant: str = "", steps: int = 1000, annotate: dict | N
             for seed, sets in seed_sets}
 
 
+def _on_depth_masks(recipe: dict) -> dict:
+    """``recipe`` on pairs whose object masks are completed by depth (``pairs --depth-mask``)."""
+    return {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
+
+
 def _depth_mask_sets(variant: str, annotate: dict | None = None, seed_sets: tuple = _SEED_SETS) -> dict:
-    """:func:`_readme_recipe_sets` on pairs whose object masks are completed by depth (``pairs --depth-mask``)."""
-    return {name: {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
-            for name, recipe in _readme_recipe_sets(variant, annotate=annotate, seed_sets=seed_sets).items()}
+    """:func:`_three_member_sets` on pairs whose object masks are completed by depth (``pairs --depth-mask``)."""
+    return {name: _on_depth_masks(recipe)
+            for name, recipe in _three_member_sets(variant, annotate=annotate, seed_sets=seed_sets).items()}
 
 
-#: The README's recipe (``train``'s and ``annotate``'s defaults), one row per seed set: its four draws.
-README_SETS = _readme_recipe_sets()
+#: The concavity the recipes' ``shallow`` rows count as solid (``annotate --max-concavity``), px: between the 2-4 px
+#: dents of the thin objects' ragged masks and the 9 px and deeper of the irregular ones below the solidity limit.
+SHALLOW = 6.0
+#: What annotate's defaults add since 2026-12-22 to :data:`_ANNOTATE_DEFAULTS`: the top and the dent limit.
+_TOP_SHALLOW = dict(translate_to="top", max_concavity=SHALLOW)
+
+#: The README's recipe (``pairs``', ``train``'s and ``annotate``'s defaults since 2026-12-22: depth masks, the top, the
+#: dent limit), one row per seed set: its six draws. It won on the fresh seeds under a rule written before they were
+#: scored; its four other sets are the ones it was put together on.
+README_SETS = _depth_mask_sets(" depth mask top shallow", annotate=_TOP_SHALLOW, seed_sets=_SEED_SETS + _FRESH_SEED_SETS)
 
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
@@ -299,11 +309,21 @@ RECIPES = {
     # the same training, other statistics in every checkpoint it hands on. A run trained since the ranker's
     # image-axis features (also 2026-12-20) carries a ranker of 20 features; one cached before keeps its 15 and
     # scores as it did, so a row's figure depends on when its runs were trained (the README gives both).
-    **README_SETS,
+    **_three_member_sets(),
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm":
        _no_validation(k, bn_batches=100, annotate=_ANNOTATE_DEFAULTS) for k in range(12)},
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat batchnorm": _no_validation(
         0, bn_batches=100, annotate=_BUNDLED_ANNOTATE),
+    # The bundled model's recipe since 2026-12-22, as the defaults became: depth masks, the top and the dent limit
+    # (its span limit still off, its statistics the moving averages).
+    "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat depth mask top shallow":
+        _on_depth_masks(_no_validation(0, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW})),
+    # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
+    # the twin of the batchnorm row of its seed above.
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
+       f"mask top shallow": _on_depth_masks(_no_validation(k, bn_batches=100, annotate={**_ANNOTATE_DEFAULTS,
+                                                                                        **_TOP_SHALLOW}))
+       for k in range(12)},
     # The four seed sets' twelve runs voting together, annotated as the README's recipe is: does a larger vote
     # steady the worst fold? Twelve runs of 1,000 steps train in about 21 minutes a fold on 2 cores.
     "region sizes-as-drawn 12 seeds 1000 steps no validation scales 0.8,1 support 1 span limit": _no_validation(
@@ -314,27 +334,27 @@ RECIPES = {
         k, zoom=0.25, annotate=dict(scales=(0.8, 1.0))) for k in range(12)},
     # Training crops in random colours (train --colour 0.2: brightness, contrast and saturation x U(0.8, 1.2), the hue
     # turned by up to 36 deg): the README's recipe otherwise, so each row pairs with the batchnorm row of its seeds.
-    **_readme_recipe_sets(" colour 0.2", colour=0.2),
+    **_three_member_sets(" colour 0.2", colour=0.2),
     # The README's recipe on half its schedule (train --steps 500): the three-member rows fell from 1,000 to 2,000 and
     # 3,000 steps, and 1,000 was the shortest measured. Each row pairs with the batchnorm row of its seeds.
-    **_readme_recipe_sets(steps=500),
+    **_three_member_sets(steps=500),
     # The README's recipe with fewer test-time views (annotate --views 2: the identity and its mirror, all that
     # flip-only training shows; 4: with the half turn), and two views on eight crop sides from 0.8 to 1, as many
     # crops as the defaults' sixteen: the batchnorm rows' runs, annotated again.
-    **_readme_recipe_sets(" views 2", annotate=dict(views=2)),
-    **_readme_recipe_sets(" views 4", annotate=dict(views=4)),
-    **_readme_recipe_sets(" views 2 eight sides",
+    **_three_member_sets(" views 2", annotate=dict(views=2)),
+    **_three_member_sets(" views 4", annotate=dict(views=4)),
+    **_three_member_sets(" views 2 eight sides",
                           annotate=dict(views=2, scales=(0.8, 0.829, 0.857, 0.886, 0.914, 0.943, 0.971, 1.0))),
     # The README's recipe with generators three quarters as wide (train --ngf 12, 1.47 M weights, 2.9 MB in fp16):
     # three of them fit the bundled model's 10 MB where three of ngf 16 (5.2 MB each) do not.
-    **_readme_recipe_sets(" ngf 12", ngf=12),
+    **_three_member_sets(" ngf 12", ngf=12),
     # The README's recipe with the baseline's grasp as a further input channel (train --prior): on the upright
     # boxes the sets get wrong (pcd0147, 0148, 0149, 0151) the baseline is right.
-    **_readme_recipe_sets(" prior", prior_channel=True),
+    **_three_member_sets(" prior", prior_channel=True),
     # The README's recipe on a seeded half of each fold's training objects (5 or 6 of 10 to 12), the k-th seed set on the
     # k-th draw of them: a learning curve, not a recipe. How much would more labelled objects give?
     **{name: {**recipe, "pairs": {**recipe["pairs"], "objects": 0.5, "objects_seed": k}}
-       for k, (name, recipe) in enumerate(_readme_recipe_sets(" half the objects").items())},
+       for k, (name, recipe) in enumerate(_three_member_sets(" half the objects").items())},
     # The README's recipe with each object mask completed by Cornell's depth (pairs --depth-mask; annotate and the
     # baseline follow the model): the white cereal box's top strip, where its grasps close, is table-white. On the
     # fresh seeds too, over the runs of the depth-mask, top and shallow rows below.
@@ -346,21 +366,20 @@ RECIPES = {
     # whole mask's: a box lying on its side is grasped across its top however wide its side face.
     **_depth_mask_sets(" depth mask top span", annotate=dict(translate_to="top", top_span=True)),
     # The same two on the README's recipe itself (colour masks; depth only for the top): its runs, no training.
-    **_readme_recipe_sets(" top", annotate=dict(translate_to="top")),
-    **_readme_recipe_sets(" top span", annotate=dict(translate_to="top", top_span=True)),
+    **_three_member_sets(" top", annotate=dict(translate_to="top")),
+    **_three_member_sets(" top span", annotate=dict(translate_to="top", top_span=True)),
     # The README's recipe with an object below the solidity limit counted as solid where its outline dents no deeper
     # than SHALLOW (annotate --max-concavity): the thin objects whose masks a ragged edge thins. Its runs, no training.
-    **_readme_recipe_sets(" shallow", annotate=dict(max_concavity=SHALLOW)),
+    **_three_member_sets(" shallow", annotate=dict(max_concavity=SHALLOW)),
     # ... and with depth masks and the top, with and without the span limit on the top: the depth-mask rows' runs.
-    # The first also on the fresh seeds, where it trains those runs.
-    **_depth_mask_sets(" depth mask top shallow", annotate=dict(translate_to="top", max_concavity=SHALLOW),
-                       seed_sets=_SEED_SETS + _FRESH_SEED_SETS),
+    # The first is the README's recipe since 2026-12-22, on the fresh seeds too, where it trains those runs.
+    **README_SETS,
     **_depth_mask_sets(" depth mask top span shallow",
                        annotate=dict(translate_to="top", top_span=True, max_concavity=SHALLOW)),
-    # The README's recipe on fresh seeds, the twin of the depth-mask, top and shallow rows' fresh seeds above (that
-    # combination was put together after its parts' numbers on the four seed sets): does its lead hold on draws no
-    # choice was made on?
-    **_readme_recipe_sets(seed_sets=_FRESH_SEED_SETS),
+    # The three-member recipe on fresh seeds (the README's until 2026-12-22), the twin of the depth-mask, top and
+    # shallow rows' fresh seeds above (that combination was put together after its parts' numbers on the four seed
+    # sets): did its lead hold on draws no choice was made on? It did, and the combination became the defaults.
+    **_three_member_sets(seed_sets=_FRESH_SEED_SETS),
     # Test-time views that vote (annotate --views): the defaults' runs, no training of their own.
     "region sizes-as-drawn views1": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=1)),
     "region sizes-as-drawn views4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(views=4)),
@@ -612,11 +631,12 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
            "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"]),
            # a seed trains to the same weights only on the same platform; None: trained before it was recorded
            "platform": load_checkpoint(Path(runs[0]) / "latest.pt").get("platform")}
-    # One crop of the training side, the ranker alone, no span limit and no seat unless a recipe names them: every
-    # row measured before annotate's defaults became two crops, the votes beside the ranker (2026-12-17), the span
-    # limit and the seat on the object (2026-12-18) was scored so.
+    # One crop of the training side, the ranker alone, no span limit, no seat, the centroid and solidity alone unless
+    # a recipe names them: every row measured before annotate's defaults became two crops, the votes beside the ranker
+    # (2026-12-17), the span limit and the seat on the object (2026-12-18), the top and the dent limit (2026-12-22)
+    # was scored so.
     options = {"scales": (1.0,), "support_weight": 0.0, "span_limit": False, "seat": False,
-               **recipe.get("annotate", {})}
+               "translate_to": "centroid", "max_concavity": None, **recipe.get("annotate", {})}
     # The baseline's rectangle ranked among the generated ones needs the run's ranker.
     ranked = best.get("ranker") is not None and TrainConfig.from_dict(best["config"]).rank == "learned"
     # Pix2Pix's labels alone (fallback None) unless a tag says otherwise.
@@ -791,9 +811,9 @@ def main():
     ap.add_argument("--data", type=Path, required=True, help="The Cornell sample (pcd0100-pcd0159).")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--recipes", nargs="*", choices=list(RECIPES),
-                    help="Default: the README's real-data recipe (train's defaults, three members of 1,000 steps, "
-                         "on pairs without validation), labelled with annotate's defaults; with --reach, its four "
-                         "seed sets.")
+                    help="Default: the README's real-data recipe (pairs' defaults, depth masks, without validation; "
+                         "train's defaults, three members of 1,000 steps), labelled with annotate's defaults (the top, "
+                         "the dent limit); with --reach, its six seed sets.")
     ap.add_argument("--steps", type=int, help="Override the training steps of every recipe.")
     ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
     ap.add_argument("--no-every-checkpoint", action="store_true",
