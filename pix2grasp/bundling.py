@@ -5,11 +5,13 @@ member, not three (the file stays under 10 MB), and BatchNorm's moving-average
 statistics (``bn_batches`` 0, as the shipped file was made), on the pairs of a real Cornell
 folder without a validation split: every image is learned from, and the final
 weights are exported in fp16 with their provenance
-(:func:`~pix2grasp.generators.pix2pix.bundle.export_generator`). Like every
-model of ``train``'s defaults it labels with the sizes it draws
+(:func:`~pix2grasp.generators.pix2pix.bundle.export_generator`). Its pairs'
+object masks are completed by the photos' depth (``pairs``' default since
+2026-12-22), so ``annotate`` completes its masks alike where it finds depth.
+Like every model of ``train``'s defaults it labels with the sizes it draws
 (``refine='none'``), and it carries no span limit (``opening_p95`` 0: every
-regular object moves to its centroid; see ``make_bundled_model``). Only the
-weights go into the package, never the images.
+regular object moves to its centroid, or its top's; see ``make_bundled_model``).
+Only the weights go into the package, never the images.
 
 ``pretrain_steps > 0`` first pre-trains the generator on synthetic scenes seen
 by the ``cornell`` camera with the ``photo`` look of real Cornell frames, then
@@ -26,9 +28,10 @@ from pathlib import Path
 
 __all__ = ["BUNDLE_RECIPE", "make_bundled_model"]
 
-#: The bundled model's recipe: the real pairs' crop, the training steps, and an optional synthetic pre-training
-#: (its scenes, their seed and look, its steps; ``pretrain_steps`` 0: none).
-BUNDLE_RECIPE = dict(steps=1000, crop_size=200, size=128, pretrain_steps=0, scenes=400, scene_seed=11, look="photo")
+#: The bundled model's recipe: the real pairs' crop and masks (completed by depth), the training steps, and an
+#: optional synthetic pre-training (its scenes, their seed and look, its steps; ``pretrain_steps`` 0: none).
+BUNDLE_RECIPE = dict(steps=1000, crop_size=200, size=128, depth_mask=True, pretrain_steps=0, scenes=400, scene_seed=11,
+                     look="photo")
 
 
 def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = True, echo=print,
@@ -68,7 +71,10 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     r = {**BUNDLE_RECIPE, **recipe}
     work, out = Path(work), Path(out or BUNDLED_MODEL)
     t0 = time.perf_counter()
-    pairs_kw = dict(size=r["size"], crop="object", crop_size=r["crop_size"], seed=0, progress=progress)
+    pairs_kw = dict(size=r["size"], crop="object", crop_size=r["crop_size"], depth_mask=r["depth_mask"], seed=0,
+                    progress=progress)
+    # A work folder made before depth masks (2026-12-22) holds colour pairs and runs trained on them: not resumed.
+    masks = "_depthmask" if r["depth_mask"] else ""
     # One generator: three would pass 10 MB. BatchNorm's moving-average statistics, as the shipped file was made:
     # recomputing them (train's default since 2026-12-20) cost this recipe's seed 0 3 to 5 points on the real-photo
     # benchmark (78.4 % alone against 75.4 and 73.6 % with two draws of the batches) where it gained ensembles 3.
@@ -80,20 +86,21 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
         if not (scenes / "objects.parquet").is_file():
             generate_scenes(scenes, r["scenes"], seed=r["scene_seed"], camera="cornell", workers=2, look=r["look"],
                             progress=progress)
-        if not (work / "scene_pairs" / "pairs.parquet").is_file():
-            make_pairs(scenes, work / "scene_pairs", split="object", val_fraction=0.1, **pairs_kw)
-        train(work / "scene_pairs", work / "pretrain", replace(cfg, steps=r["pretrain_steps"]), device="cpu",
+        scene_pairs, pretrained = work / f"scene_pairs{masks}", work / f"pretrain{masks}"
+        if not (scene_pairs / "pairs.parquet").is_file():
+            make_pairs(scenes, scene_pairs, split="object", val_fraction=0.1, **pairs_kw)
+        train(scene_pairs, pretrained, replace(cfg, steps=r["pretrain_steps"]), device="cpu",
               resume=True, score_fn=grasp_scores, progress=progress)
         echo(f"pre-trained on {r['scenes']} scenes: {time.perf_counter() - t0:.0f} s")
-        tuned, runs = replace(tuned, init=str(work / "pretrain" / "latest.pt")), [work / "pretrain"]
+        tuned, runs = replace(tuned, init=str(pretrained / "latest.pt")), [pretrained]
         data = f"{r['scenes']} synthetic 'cornell'-camera scenes (seed {r['scene_seed']}, look {r['look']!r}), then {data}"
     # No validation split: the real photos are few, and the benchmark scores every held-out object higher when the
     # generator learns from all of them and keeps its final weights.
-    if not (work / "real_pairs_all" / "pairs.parquet").is_file():
-        make_pairs(Path(real), work / "real_pairs_all", split="object", val_fraction=0.0, **pairs_kw)
-    train(work / "real_pairs_all", work / "real", tuned, device="cpu", resume=True, score_fn=grasp_scores,
-          progress=progress)
-    runs.append(work / "real")
+    real_pairs, run = work / f"real_pairs_all{masks}", work / f"real{masks}"
+    if not (real_pairs / "pairs.parquet").is_file():
+        make_pairs(Path(real), real_pairs, split="object", val_fraction=0.0, **pairs_kw)
+    train(real_pairs, run, tuned, device="cpu", resume=True, score_fn=grasp_scores, progress=progress)
+    runs.append(run)
     echo(f"trained on {real}: {time.perf_counter() - t0:.0f} s")
     recipe_fields = {k: v for k, v in asdict(tuned).items()
                      if k not in (*PAIRS_FIELDS, "init")}
@@ -102,7 +109,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
         "data": data,
         "steps": f"{r['pretrain_steps']} pre-training + {steps}" if r["pretrain_steps"] else steps,
         "recipe": f"train {recipe_fields}; pairs: object crops of {r['crop_size']} px at {r['size']} px, "
-                  "no validation split",
+                  + ("masks completed by depth, " if r["depth_mask"] else "") + "no validation split",
         "command": "make model",
         "train_seconds": round(sum(float(load_checkpoint(run / "latest.pt")["metrics"].get("seconds", 0))
                                    for run in runs)),
@@ -111,7 +118,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     # (median 94 px against 37), the real labels' widest openings cost Pix2Pix alone 12 points (70.0 -> 58.3 %,
     # with the seat or without), while on the real-photo benchmark this recipe's seed 0 with the seat scores 85.1
     # against 85.2 % with the baseline ranked in (81.8 against 78.5 % alone; measured on 2026-12-18).
-    return export_generator(work / "real" / "latest.pt", out, provenance=provenance, config={"opening_p95": 0.0})
+    return export_generator(run / "latest.pt", out, provenance=provenance, config={"opening_p95": 0.0})
 
 
 def main(argv=None) -> None:

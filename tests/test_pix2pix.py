@@ -439,6 +439,8 @@ def test_make_model_learns_from_every_real_image_seeded_and_says_so(tiny_scenes,
     state = make("a")
     p = state["provenance"]
     assert state["step"] == 2 and p["steps"] == "2 steps, final weights" and "no validation split" in p["recipe"]
+    # The pairs' masks completed by depth (the scenes have it), as pairs' default: annotate completes them alike.
+    assert state["config"]["depth_mask"] and "masks completed by depth" in p["recipe"]
     # No validation split: the ranker, fitted on the training images, saw every image of the folder.
     assert state["ranker"]["images"] == len(list_images(tiny_scenes)) and "every one learned from" in p["data"]
     assert not (tmp_path / "a" / "scenes").exists()  # no synthetic stage unless pretrain_steps asks for one
