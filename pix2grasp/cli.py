@@ -449,7 +449,9 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--translate-to", type=click.Choice(["top", "centroid"]), default="top", show_default=True,
               help="Where a translated label moves: where depth is beside the image (or in --depth), the centroid of "
                    "the object's top (what stands at least 3/4 of its height; without depth, the centroid), or the "
-                   "object's centroid (the paper's).")
+                   "object's centroid (the paper's). 'top' is for a camera looking down whose labels close on the "
+                   "top (Cornell); a camera at 45 deg whose labels sit at mid-height (scenes --camera anukul) "
+                   "needs 'centroid'.")
 @click.option("--top-span/--no-top-span", default=False, show_default=True,
               help="With --translate-to top, the span limit judges the width of the object's top, where the label "
                    "lands, not of its whole mask: a box lying on its side moves to its top however wide its side.")

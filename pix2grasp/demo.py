@@ -34,6 +34,8 @@ class DemoConfig:
     batch_size: int = 4
     workers: int = 2
     seed: int = 0
+    #: The scenes' camera (:data:`~pix2grasp.datasets.cameras.CAMERAS`): the paper's, 45 deg over the table.
+    camera: str = "anukul"
 
     @classmethod
     def quick(cls) -> "DemoConfig":
@@ -117,6 +119,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     from .annotator.annotate import annotate
     from .annotator.scoring import grasp_scores
     from .calibration.camera import calibrate_camera
+    from .datasets.cameras import LABEL_LEVEL
     from .datasets.problems import InputError, Problems
     from .generators.pix2pix.config import TrainConfig
     from .generators.pix2pix.pairs import make_pairs
@@ -138,7 +141,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
         echo(f"[{name}] done in {result['seconds']:.0f} s")
         return result
 
-    stage("scenes", lambda: generate_scenes(out / "scenes", cfg.scenes, seed=cfg.seed, camera="anukul",
+    stage("scenes", lambda: generate_scenes(out / "scenes", cfg.scenes, seed=cfg.seed, camera=cfg.camera,
                                             workers=cfg.workers, preview=True, progress=progress))
     pairs = stage("pairs", lambda: make_pairs(out / "scenes", out / "pairs", size=cfg.size, crop="object",
                                               crop_size=cfg.crop_size, split="object", val_fraction=0.15,
@@ -154,8 +157,13 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"
     held, test_ids, by_id = _heldout(out)
+    # A translated label goes where the camera's labels close: the object's top for a camera that draws them there
+    # (annotate's default, the Cornell view), the whole mask's centroid for one that draws them at mid-height (the
+    # anukul camera at 45 deg: there the top cost the demo's regular objects 95.0 -> 35.0 %, measured on 2026-12-22).
+    translate_to = "top" if LABEL_LEVEL[cfg.camera] == 1.0 else "centroid"
     ann = stage("annotate", lambda: annotate(checkpoint, held, out / "annotate", samples=1, views=8, overlays=True,
-                                             fallback="geometric", problems=quiet, progress=progress))
+                                             fallback="geometric", translate_to=translate_to, problems=quiet,
+                                             progress=progress))
 
     stage("evaluate", lambda: _evaluate_demo(out, held, checkpoint, test_ids, by_id, quiet))
 

@@ -472,7 +472,10 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
         in ``depth_dir``), the centroid of the object's top
         (:func:`~pix2grasp.datasets.objects.object_top`; the default, and
         without depth the centroid), or the object's centroid (the paper's
-        eq. 10).
+        eq. 10). The top suits a camera looking down whose labels close on
+        the object's top (Cornell's); for one at 45 deg whose labels sit at
+        mid-height (the ``anukul`` scenes) the centroid is right: on the
+        demo's held-out regular objects 95.0 % against 35.0 % with the top.
     top_span : bool
         With ``translate_to='top'``, the span limit judges the width of the
         object's top rather than of its whole mask (:func:`label_image`).
