@@ -111,8 +111,8 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
         "recipe": f"train {recipe_fields}; pairs: object crops of {r['crop_size']} px at {r['size']} px, "
                   + ("masks completed by depth, " if r["depth_mask"] else "") + "no validation split",
         "command": "make model",
-        "train_seconds": round(sum(float(load_checkpoint(run / "latest.pt")["metrics"].get("seconds", 0))
-                                   for run in runs)),
+        "train_seconds": round(sum(float(load_checkpoint(done / "latest.pt")["metrics"].get("seconds", 0))
+                                   for done in runs)),
     }
     # No span limit (annotate --span-limit): on synthetic scenes, whose grasps open wider than the real labels
     # (median 94 px against 37), the real labels' widest openings cost Pix2Pix alone 12 points (70.0 -> 58.3 %,
