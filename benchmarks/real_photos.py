@@ -388,7 +388,7 @@ RECIPES = {
 }
 #: Train options added after runs were cached, each at its value that trains as those runs did.
 _LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0, "colour": 0.0,
-                  "depth_mask": False}
+                  "depth_mask": False, "translate_to": "top"}
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps, BatchNorm's
 #: moving-average statistics (as every row before the ``batchnorm`` ones was trained).
 BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1, bn_batches=0)

@@ -243,6 +243,10 @@ def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fr
                    problems=problems, depth_mask=depth_mask)
     click.echo(f"{s['images']} images -> pairs: " + ", ".join(f"{k} {v}" for k, v in s["pairs"].items() if v))
     click.echo(f"median rectangle in the crop: h {s['median_h']:.1f} px, w {s['median_w']:.1f} px")
+    r = s["translation_right"]
+    if r["labels"]:
+        click.echo(f"moved to the object's top {r['top']:.1%} of {r['labels']} training labels stay right, to its "
+                   f"centroid {r['centroid']:.1%}: a model of these pairs translates to the {s['translate_to']}")
     click.echo(f"wrote aligned pairs -> {out}/train, {out}/val; manifest -> {s['manifest']}")
     click.echo(s["skipped"])
 
@@ -361,6 +365,7 @@ def info(checkpoint, as_json):
                    f"w {c.median_w:.1f} px; " + (f"widest openings {c.opening_p95:.1f} px (the span limit)"
                                                    if c.opening_p95 else "no span limit")
                    + ("; object masks completed by depth where found" if c.depth_mask else "")
+                   + f"; translated labels to the {c.translate_to}"
                    + (f"; started from {c.init}" if c.init else "")
                    + (f"; learned from a draw of {c.member_objects:.0%} of the training objects (seed {c.seed})"
                       if c.member_objects < 1 else ""))
@@ -446,12 +451,12 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--seat/--no-seat", default=True, show_default=True,
               help="A label drawn with its centre off the object (in a hole, past an edge) moves along its opening "
                    "onto the nearest stretch of the object; the table's seat_shift column says how far (px).")
-@click.option("--translate-to", type=click.Choice(["top", "centroid"]), default="top", show_default=True,
+@click.option("--translate-to", type=click.Choice(["top", "centroid"]), default=None,
               help="Where a translated label moves: where depth is beside the image (or in --depth), the centroid of "
                    "the object's top (what stands at least 3/4 of its height; without depth, the centroid), or the "
-                   "object's centroid (the paper's). 'top' is for a camera looking down whose labels close on the "
-                   "top (Cornell); a camera at 45 deg whose labels sit at mid-height (scenes --camera anukul) "
-                   "needs 'centroid'.")
+                   "object's centroid (the paper's). Default: the model's own, the one that kept more of its training "
+                   "labels right (`pix2grasp info`): the top for a camera looking down whose labels close on it "
+                   "(Cornell, the bundled model), the centroid for one at 45 deg (scenes --camera anukul).")
 @click.option("--top-span/--no-top-span", default=False, show_default=True,
               help="With --translate-to top, the span limit judges the width of the object's top, where the label "
                    "lands, not of its whole mask: a box lying on its side moves to its top however wide its side.")

@@ -119,7 +119,6 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     from .annotator.annotate import annotate
     from .annotator.scoring import grasp_scores
     from .calibration.camera import calibrate_camera
-    from .datasets.cameras import LABEL_LEVEL
     from .datasets.problems import InputError, Problems
     from .generators.pix2pix.config import TrainConfig
     from .generators.pix2pix.pairs import make_pairs
@@ -157,13 +156,11 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"
     held, test_ids, by_id = _heldout(out)
-    # A translated label goes where the camera's labels close: the object's top for a camera that draws them there
-    # (annotate's default, the Cornell view), the whole mask's centroid for one that draws them at mid-height (the
-    # anukul camera at 45 deg: there the top cost the demo's regular objects 95.0 -> 35.0 %, measured on 2026-12-22).
-    translate_to = "top" if LABEL_LEVEL[cfg.camera] == 1.0 else "centroid"
+    # Translated labels go where the model's training labels stayed right (the pairs measured it): the whole mask's
+    # centroid for the anukul camera, whose labels sit at mid-height; there the top cost the demo's regular objects
+    # 95.0 -> 35.0 % (measured on 2026-12-22).
     ann = stage("annotate", lambda: annotate(checkpoint, held, out / "annotate", samples=1, views=8, overlays=True,
-                                             fallback="geometric", translate_to=translate_to, problems=quiet,
-                                             progress=progress))
+                                             fallback="geometric", problems=quiet, progress=progress))
 
     stage("evaluate", lambda: _evaluate_demo(out, held, checkpoint, test_ids, by_id, quiet))
 

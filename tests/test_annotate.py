@@ -347,6 +347,7 @@ def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp
     bundled = TrainConfig.from_dict(state["config"])
     assert bundled.refine == "none"  # sizes as drawn: best on real photos
     assert bundled.depth_mask  # trained on pairs of pairs' default, so annotate completes its masks by depth alike
+    assert bundled.translate_to == "top"  # Cornell's labels close on the top: they stay right moved there
     assert state["ranker"]["images"] > 0  # it carries the ranker fitted on its real training images
     info = CliRunner().invoke(main, ["info"])
     assert info.exit_code == 0 and p["weights_sha256"] in info.output and f"data: {p['data']}" in info.output

@@ -171,7 +171,8 @@ def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
     assert state["config"]["opening_p95"] == pytest.approx(np.percentile(train_w, 95), rel=1e-6)
     assert state["config"]["opening_p95"] > state["config"]["median_w"]
     # Exactly the fields named as the pairs' come from them: a recipe does not set them.
-    meta = {"size": 96, "crop": "labels", "crop_size": 150, "style": {"thickness": 3}, "depth_mask": True}
+    meta = {"size": 96, "crop": "labels", "crop_size": 150, "style": {"thickness": 3}, "depth_mask": True,
+            "translate_to": "centroid"}
     before, after = asdict(TrainConfig()), asdict(TrainConfig().with_pairs(meta, 5.0, 9.0, 17.0))
     assert {k for k in before if before[k] != after[k]} == set(PAIRS_FIELDS)
 
@@ -500,3 +501,36 @@ def test_members_may_learn_from_draws_of_their_own_objects(tiny_pairs, tmp_path)
 
     said = CliRunner().invoke(main, ["info", str(tmp_path / "bag" / "member_1" / "latest.pt")])
     assert said.exit_code == 0 and "learned from a draw of 50% of the training objects (seed 4)" in said.output
+
+
+def _boxes_on_their_side(root, label_row: float):
+    """Four images of a red box lying on its side, its top a 12 px strip 5 cm up, labelled across row ``label_row``."""
+    from pix2grasp.datasets.cornell import write_cornell_sample
+    from pix2grasp.datasets.geometry import params_to_corners
+    from pix2grasp.datasets.images import write_depth, write_rgb
+
+    for k in range(4):
+        img = np.full((240, 320, 3), 226, np.uint8)
+        x0 = 100 + 10 * k
+        img[100:140, x0 : x0 + 80] = (150, 30, 40)
+        yy, xx = np.mgrid[0:240, 0:320]
+        depth = (1.0 + 0.0004 * yy + 0.0001 * xx).astype(np.float32)
+        depth[100:112, x0 : x0 + 80] -= 0.05
+        depth[112:140, x0 : x0 + 80] -= np.linspace(0.03, 0.0, 28, dtype=np.float32)[:, None]
+        name = f"pcd01{k:02d}r.png"
+        write_rgb(root / "01" / name, img)
+        write_depth(root / "01" / f"pcd01{k:02d}d.tiff", depth)
+        write_cornell_sample(root, f"01/{name}", params_to_corners([[x0 + 40, label_row, np.pi / 2, 10, 20]]))
+
+
+@pytest.mark.parametrize("label_row, target", [(106.0, "top"), (120.0, "centroid")])
+def test_pairs_learn_where_translated_labels_stay_right(tmp_path, label_row, target):
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
+
+    _boxes_on_their_side(tmp_path / "data", label_row)
+    s = make_pairs(tmp_path / "data", tmp_path / "pairs", size=64, crop_size=160, val_fraction=0.0, progress=False)
+    # Labels across the top strip stay right only moved to the top's centroid; labels across the middle, to the mask's.
+    right = s["translation_right"]
+    assert s["translate_to"] == target and right["labels"] == 4
+    assert (right["top"] > right["centroid"]) == (target == "top")
+    assert TrainConfig().with_pairs(PairData(tmp_path / "pairs", "train").meta, 1.0, 1.0).translate_to == target

@@ -406,7 +406,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
-             span_limit: bool = True, seat: bool = True, translate_to: str = "top", top_span: bool = False,
+             span_limit: bool = True, seat: bool = True, translate_to: str | None = None, top_span: bool = False,
              max_concavity: float | None = MAX_CONCAVITY,
              overlays: bool = False, shard: tuple[int, int] = (0, 1), fallback: str | None = "auto",
              device: str = "auto", batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
@@ -467,13 +467,15 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
         Move a label drawn with its centre off its object along its opening
         onto it (:func:`~.routing.seat_on_object`); the label's ``seat_shift``
         column says how far, px.
-    translate_to : {'top', 'centroid'}
+    translate_to : {'top', 'centroid'}, optional
         Where a translated label moves: for an image with depth beside it (or
         in ``depth_dir``), the centroid of the object's top
-        (:func:`~pix2grasp.datasets.objects.object_top`; the default, and
-        without depth the centroid), or the object's centroid (the paper's
-        eq. 10). The top suits a camera looking down whose labels close on
-        the object's top (Cornell's); for one at 45 deg whose labels sit at
+        (:func:`~pix2grasp.datasets.objects.object_top`; without depth the
+        centroid), or the object's centroid (the paper's eq. 10). Default:
+        the model's own (``TrainConfig.translate_to``, the target that kept
+        more of its training labels right; the bundled model's: the top).
+        The top suits a camera looking down whose labels close on the
+        object's top (Cornell's); for one at 45 deg whose labels sit at
         mid-height (the ``anukul`` scenes) the centroid is right: on the
         demo's held-out regular objects 95.0 % against 35.0 % with the top.
     top_span : bool
@@ -517,7 +519,6 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     from ..generators.pix2pix.inference import load_models
     from ..generators.pix2pix.views import first_views
 
-    to_top = translate_to == "top"  # label_image checks the name
     view_list = first_views(views)
     if samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
@@ -534,6 +535,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     model = models[0]
     cfg = model.config
     refine_mode = refine_mode or cfg.refine
+    translate_to = translate_to or cfg.translate_to
+    to_top = translate_to == "top"  # label_image checks the name
     ranker = model.ranker if (rank or cfg.rank) == "learned" else None
     if fallback == "auto":
         fallback = "ranked" if ranker is not None else None

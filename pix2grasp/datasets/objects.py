@@ -40,10 +40,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .geometry import wrap_angle
+from .geometry import corners_to_params, params_to_corners, wrap_angle
+from .metric import evaluate_rectangles
 
 __all__ = ["ObjectShape", "Foreground", "find_foreground", "pick_object", "object_mask", "height_above_table",
-           "table_height", "object_top", "object_shape", "centroid", "geometric_grasp", "grasp_prior"]
+           "table_height", "object_top", "object_shape", "centroid", "geometric_grasp", "grasp_prior",
+           "translation_scores"]
 
 
 #: Weight of the lightness difference in the colour distance: shadows change lightness, not hue.
@@ -554,3 +556,68 @@ def grasp_prior(masks: np.ndarray, thickness: int = 3) -> np.ndarray:
         a, b = (np.round(np.array([x, y]) - 0.5 + sgn * half).astype(int) for sgn in (-1, 1))
         cv2.line(out[k], (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 255, thickness)
     return out.reshape(masks.shape)
+
+
+def translation_scores(positives, masks, tops, min_solidity: float = 0.90) -> dict:
+    """How many labels stay right when moved to an object's centroid, and to its top's.
+
+    Every positive of a solid object (solidity at least ``min_solidity``) with
+    a top is moved, angle and size kept, to the centroid of the whole mask and
+    to the centroid of the top, and scored against its own image's positives
+    with the rectangle metric. Where the labels close on the top (a camera
+    looking down, as Cornell's), the top keeps more of them right; where they
+    sit at mid-height (a camera at 45 deg), the whole mask does.
+
+    Parameters
+    ----------
+    positives : sequence of ndarray, shape (N_i, 4, 2), float
+        Each image's positive rectangles, image px.
+    masks : sequence of ndarray, shape (H_i, W_i), bool
+        Each image's object mask.
+    tops : sequence of ndarray, shape (H_i, W_i), bool, or None
+        Each image's object top (:func:`object_top`); None: unknown, the image is left out.
+    min_solidity : float
+
+    Returns
+    -------
+    scores : dict
+        ``centroid`` and ``top``: the share of the counted positives right
+        after the move (NaN with none); ``labels``: how many were counted.
+
+    References
+    ----------
+    The move is the paper's Pose Translation (eq. 10), to the whole mask's
+    centroid or to its top's; choosing between them by this score is not in
+    the paper.
+
+    Examples
+    --------
+    >>> mask = np.zeros((60, 80), bool); mask[10:50, 20:60] = True
+    >>> top = np.zeros_like(mask); top[10:20, 20:60] = True  # the top strip, where the labels close
+    >>> label = np.array([[[30.0, 17.5], [50.0, 17.5], [50.0, 12.5], [30.0, 12.5]]])  # across the strip's middle
+    >>> s = translation_scores([label], [mask], [top])
+    >>> s["top"], s["centroid"], s["labels"]
+    (1.0, 0.0, 1)
+    """
+    moved = {"centroid": [], "top": []}
+    gt, gt_ids, ids = [], [], []
+    for k, (pos, mask, top) in enumerate(zip(positives, masks, tops)):
+        shape = object_shape(mask) if top is not None and top.any() and len(pos) else None
+        if shape is None or shape.solidity < min_solidity:
+            continue
+        params = corners_to_params(np.asarray(pos, dtype=float))
+        for target, where in (("centroid", mask), ("top", top)):
+            p = params.copy()
+            p[:, :2] = centroid(where)
+            moved[target].append(params_to_corners(p))
+        # each positive is its own "image": right where it meets any positive of its image
+        ids += [f"{k}_{j}" for j in range(len(params))]
+        gt += [np.asarray(pos, dtype=float)] * len(params)
+        gt_ids += [f"{k}_{j}" for j in range(len(params)) for _ in range(len(pos))]
+    if not ids:
+        return {"centroid": float("nan"), "top": float("nan"), "labels": 0}
+    truth = np.concatenate(gt)
+    scores = {target: float(evaluate_rectangles(np.concatenate(m), ids, np.zeros(len(ids), int), truth,
+                                                gt_ids).correct.mean())
+              for target, m in moved.items()}
+    return {**scores, "labels": len(ids)}

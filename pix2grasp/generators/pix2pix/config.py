@@ -39,7 +39,8 @@ REFINES = ("fixed", "measured", "none")
 #: How the voted rectangles of an image are ordered: by a ranker fitted on the training labels, or by votes alone.
 RANKS = ("learned", "votes")
 #: The fields :meth:`TrainConfig.with_pairs` takes from a pairs folder and its training rectangles, not a recipe.
-PAIRS_FIELDS = ("size", "crop", "crop_size", "style", "median_h", "median_w", "opening_p95", "depth_mask")
+PAIRS_FIELDS = ("size", "crop", "crop_size", "style", "median_h", "median_w", "opening_p95", "depth_mask",
+                "translate_to")
 #: The recipe fields: what ``--paper`` sets and an explicit flag must not contradict.
 RECIPE_FIELDS = ("head", "mask_channel", "edge_weight", "moment_weight", "best_of", "lambda_l1", "refine", "rank")
 #: The paper's values of the recipe fields.
@@ -152,6 +153,9 @@ class TrainConfig:
                                    "the jaws are taken to open (annotate's --span-limit). 0: unknown, no limit.")
     depth_mask: bool = _opt(False, "The pairs' object masks were completed by depth (from the pairs: pairs "
                                    "--depth-mask); annotate completes its masks by depth alike where it finds it.")
+    translate_to: str = _opt("top", "Where annotate moves a translated label by default (from the pairs): 'top' where "
+                                    "more of the training labels stay right moved to the object's top than to its "
+                                    "centroid (a camera looking down), else 'centroid' (one at 45 deg).")
 
     @classmethod
     def paper(cls, **kw) -> "TrainConfig":
@@ -211,4 +215,5 @@ class TrainConfig:
         """This config with the :data:`PAIRS_FIELDS` of a pairs folder and its training rectangles."""
         return replace(self, size=int(meta["size"]), crop=meta["crop"], crop_size=int(meta["crop_size"]),
                        style=meta["style"], median_h=float(median_h), median_w=float(median_w),
-                       opening_p95=float(opening_p95), depth_mask=bool(meta.get("depth_mask", False)))
+                       opening_p95=float(opening_p95), depth_mask=bool(meta.get("depth_mask", False)),
+                       translate_to=meta.get("translate_to", "top"))

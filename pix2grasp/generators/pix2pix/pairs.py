@@ -38,7 +38,7 @@ from ...datasets.depth import depth_channel, find_depth
 from ...datasets.drawing import RectangleStyle, draw_rectangles, fill_rectangles
 from ...datasets.geometry import affine, corners_to_params
 from ...datasets.images import read_depth, read_rgb, write_rgb
-from ...datasets.objects import centroid, grasp_prior, object_mask
+from ...datasets.objects import centroid, grasp_prior, object_mask, object_top, table_height, translation_scores
 from ...datasets.problems import InputError, Problems
 from ...datasets.splits import image_wise_split, object_share, object_wise_split
 from ...datasets.tables import write_table
@@ -155,7 +155,11 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
     -------
     summary : dict
         ``pairs`` per split, ``images``, ``skipped``, ``median_h``, ``median_w`` (px
-        in the crop), ``manifest``.
+        in the crop), ``manifest``; ``translate_to``, where a model trained on
+        these pairs moves a translated label by default (``top`` where more
+        of the training labels stay right moved to the object's top than to
+        its centroid), and ``translation_right``, those shares
+        (:func:`~pix2grasp.datasets.objects.translation_scores`).
 
     Raises
     ------
@@ -178,32 +182,40 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
         assign = object_wise_split([s.object_id or s.image_id for s in samples], val_fraction, test_fraction, seed)
     else:
         assign = image_wise_split(len(samples), val_fraction, test_fraction, seed)
-    rows = []
+    rows, moves = [], []  # moves: the training images' (positives, mask, top), for where translated labels go
     for s, part in track(list(zip(samples, assign)), "pairs", "img", enabled=progress):
         try:
             image = s.read_image()
         except InputError as err:
             problems.add_error(err, kind="unreadable images")
             continue
-        rows += _write_pairs(out, part, s, image, crop, crop_size, size, style, targets, depth_mask)
+        written, whole, top = _write_pairs(out, part, s, image, crop, crop_size, size, style, targets, depth_mask)
+        rows += written
+        if part == "train":
+            moves.append((s.positives, whole, top))
     if not rows:
         raise InputError(dataset, "no readable images to make pairs from")
+    right = translation_scores(*zip(*moves)) if moves else translation_scores([], [], [])
     meta = {"root": str(Path(samples[0].root).resolve()), "crop": crop, "crop_size": crop_size, "size": size,
-            "style": style.to_dict(), "targets": targets, "split": split, "seed": seed, "depth_mask": depth_mask}
+            "style": style.to_dict(), "targets": targets, "split": split, "seed": seed, "depth_mask": depth_mask,
+            # Where the training labels stay right when moved: the top where they close on it, else the centroid.
+            "translate_to": "top" if right["top"] > right["centroid"] else "centroid", "translation_right": right}
     table = pa.Table.from_pylist(rows).replace_schema_metadata({"pix2grasp_pairs": json.dumps(meta)})
     write_table(out / "pairs.parquet", table, kind="pairs")
     return {"pairs": {p: int(sum(r["split"] == p for r in rows)) for p in ("train", "val", "test")},
             "images": len({r["image_id"] for r in rows}), "median_h": float(np.median([r["h"] for r in rows])),
             "median_w": float(np.median([r["w"] for r in rows])), "manifest": str(out / "pairs.parquet"),
-            "skipped": problems.summary()}
+            "translate_to": meta["translate_to"], "translation_right": right, "skipped": problems.summary()}
 
 
 def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_size: int, size: int,
-                 style: RectangleStyle, targets: str, depth_mask: bool) -> list[dict]:
-    """The aligned A|B pairs and object masks of one image into ``out/part``; their manifest rows."""
+                 style: RectangleStyle, targets: str, depth_mask: bool) -> tuple[list[dict], np.ndarray, np.ndarray | None]:
+    """The aligned A|B pairs and object masks of one image into ``out/part``; their manifest rows, the image's
+    object mask and its top (None without depth)."""
     depth_file = find_depth(s.image_path, recorded=s.root / s.depth if s.depth else None)
     metres = read_depth(depth_file) if depth_file else None
     whole = object_mask(image, depth=metres if depth_mask else None)
+    top = object_top(whole, table_height(image, metres)) if metres is not None else None
     box = crop_for(image, crop, crop_size, size, s.positives, mask=whole)
     a = box.apply(image)
     mask = box.apply(whole.astype(np.uint8) * 255)
@@ -228,7 +240,7 @@ def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_siz
             "gt_corners": np.asarray(s.positives).reshape(-1).tolist(),
             "category": s.extra.get("category"),
         })
-    return rows
+    return rows, whole, top
 
 
 def _identity(row: dict, by_object: bool) -> str:
