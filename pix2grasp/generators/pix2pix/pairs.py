@@ -38,7 +38,8 @@ from ...datasets.depth import depth_channel, find_depth
 from ...datasets.drawing import RectangleStyle, draw_rectangles, fill_rectangles
 from ...datasets.geometry import affine, corners_to_params
 from ...datasets.images import read_depth, read_rgb, write_rgb
-from ...datasets.objects import centroid, grasp_prior, object_mask, object_top, table_height, translation_scores
+from ...datasets.objects import (centroid, find_foreground, grasp_prior, object_mask, object_top, pick_object,
+                                translation_scores)
 from ...datasets.problems import InputError, Problems
 from ...datasets.splits import image_wise_split, object_share, object_wise_split
 from ...datasets.tables import write_table
@@ -182,7 +183,8 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
         assign = object_wise_split([s.object_id or s.image_id for s in samples], val_fraction, test_fraction, seed)
     else:
         assign = image_wise_split(len(samples), val_fraction, test_fraction, seed)
-    rows, moves = [], []  # moves: the training images' (positives, mask, top), for where translated labels go
+    rows = []
+    positives, masks, tops = [], [], []  # the training images', for where translated labels stay right
     for s, part in track(list(zip(samples, assign)), "pairs", "img", enabled=progress):
         try:
             image = s.read_image()
@@ -192,10 +194,12 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
         written, whole, top = _write_pairs(out, part, s, image, crop, crop_size, size, style, targets, depth_mask)
         rows += written
         if part == "train":
-            moves.append((s.positives, whole, top))
+            positives.append(s.positives)
+            masks.append(whole)
+            tops.append(top)
     if not rows:
         raise InputError(dataset, "no readable images to make pairs from")
-    right = translation_scores(*zip(*moves)) if moves else translation_scores([], [], [])
+    right = translation_scores(positives, masks, tops)
     meta = {"root": str(Path(samples[0].root).resolve()), "crop": crop, "crop_size": crop_size, "size": size,
             "style": style.to_dict(), "targets": targets, "split": split, "seed": seed, "depth_mask": depth_mask,
             # Where the training labels stay right when moved: the top where they close on it, else the centroid.
@@ -214,8 +218,10 @@ def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_siz
     object mask and its top (None without depth)."""
     depth_file = find_depth(s.image_path, recorded=s.root / s.depth if s.depth else None)
     metres = read_depth(depth_file) if depth_file else None
-    whole = object_mask(image, depth=metres if depth_mask else None)
-    top = object_top(whole, table_height(image, metres)) if metres is not None else None
+    # One foreground for the mask and the height its top is judged by (depth completes the mask only with depth_mask).
+    found = find_foreground(image, metres, complete=depth_mask)
+    whole = pick_object(found)
+    top = object_top(whole, found.height) if found.height is not None else None
     box = crop_for(image, crop, crop_size, size, s.positives, mask=whole)
     a = box.apply(image)
     mask = box.apply(whole.astype(np.uint8) * 255)
