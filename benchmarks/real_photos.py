@@ -129,7 +129,8 @@ _TOP_SHALLOW = dict(translate_to="top", max_concavity=SHALLOW)
 #: The README's recipe (``pairs``', ``train``'s and ``annotate``'s defaults since 2026-12-22: depth masks, the top, the
 #: dent limit), one row per seed set: its six draws. It won on the fresh seeds under a rule written before they were
 #: scored; its four other sets are the ones it was put together on.
-README_SETS = _depth_mask_sets(" depth mask top shallow", annotate=_TOP_SHALLOW, seed_sets=_SEED_SETS + _FRESH_SEED_SETS)
+README_SETS = _depth_mask_sets(" depth mask top shallow", annotate=_TOP_SHALLOW,
+                               seed_sets=_SEED_SETS + _FRESH_SEED_SETS)
 
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
