@@ -114,10 +114,10 @@ def _on_depth_masks(recipe: dict) -> dict:
     return {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
 
 
-def _depth_mask_sets(variant: str, annotate: dict | None = None, seed_sets: tuple = _SEED_SETS) -> dict:
+def _depth_mask_sets(variant: str, annotate: dict | None = None, seed_sets: tuple = _SEED_SETS, **train) -> dict:
     """:func:`_three_member_sets` on pairs whose object masks are completed by depth (``pairs --depth-mask``)."""
     return {name: _on_depth_masks(recipe)
-            for name, recipe in _three_member_sets(variant, annotate=annotate, seed_sets=seed_sets).items()}
+            for name, recipe in _three_member_sets(variant, annotate=annotate, seed_sets=seed_sets, **train).items()}
 
 
 #: The concavity the recipes' ``shallow`` rows count as solid (``annotate --max-concavity``), px: between the 2-4 px
@@ -377,6 +377,12 @@ RECIPES = {
     **README_SETS,
     **_depth_mask_sets(" depth mask top span shallow",
                        annotate=dict(translate_to="top", top_span=True, max_concavity=SHALLOW)),
+    # The README's recipe with the depth image as a further generator input (train --depth: Cornell's d.tiff per
+    # crop, its mean removed), seeds 0-2 and 3-5: the upright boxes fold 0 misses stand out in depth, not colour.
+    # Trained under a rule written first (a candidate for fresh seeds only if both sets are level or up alone and
+    # they gain 3 images together); the depth channel was last measured on the recipe of 2026-12-16.
+    **_depth_mask_sets(" depth mask top shallow depth channel", annotate=_TOP_SHALLOW,
+                       seed_sets=_SEED_SETS[:2], depth_channel=True),
     # The three-member recipe on fresh seeds (the README's until 2026-12-22), the twin of the depth-mask, top and
     # shallow rows' fresh seeds above (that combination was put together after its parts' numbers on the four seed
     # sets): did its lead hold on draws no choice was made on? It did, and the combination became the defaults.
