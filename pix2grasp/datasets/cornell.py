@@ -2,8 +2,9 @@
 
 Layout: ``<root>/<folder>/pcdXXXXr.png`` with ``pcdXXXXcpos.txt`` and
 ``pcdXXXXcneg.txt`` (4 lines ``x y`` per rectangle), optional ``pcdXXXXd.tiff``
-depth, and an optional ``<root>/z.txt`` mapping image numbers to object ids
-(one line per image: ``image_number object_id [description]``). Images with
+depth (or the point cloud ``pcdXXXX.txt`` the dataset ships, read as that
+depth would be), and an optional ``<root>/z.txt`` mapping image numbers to
+object ids (one line per image: ``image_number object_id [description]``). Images with
 other names follow the rule ``name.ext -> namecpos.txt``, so the same reader
 takes Cornell exports of any image set.
 """
@@ -316,13 +317,16 @@ class CornellDataset:
             self.problems.add_error(err, kind="bad label files")
             return None
         depth = image.with_name(f"{image_id}d.tiff")
+        if not depth.is_file():  # the point cloud Cornell ships, read as its d.tiff would be (.point_clouds)
+            cloud = image.with_name(f"{image_id}.txt")
+            depth = cloud if image_id != image.stem and cloud.is_file() else None
         return GraspSample(
             image_id=image_id,
             image=image.relative_to(self.root).as_posix(),
             root=self.root,
             positives=pos,
             negatives=neg,
-            depth=depth.relative_to(self.root).as_posix() if depth.is_file() else None,
+            depth=depth.relative_to(self.root).as_posix() if depth else None,
             object_id=self._object_ids.get(image_id),
             extra={"category": self._categories[image_id]} if image_id in self._categories else {},
         )

@@ -10,6 +10,9 @@ suffix):
 ``<view>_<id>_perfect_depth.tiff`` Jacquard, for ``<view>_<id>_RGB.png``
 ``<stem>_depth.tiff`` / ``.png``   common camera exports (a D435 saves 16-bit
                                    PNGs in millimetres)
+``<id>.txt``                       Cornell as published: the point cloud
+                                   (``pcd0123.txt``), read as its ``d.tiff``
+                                   would be (:mod:`.point_clouds`)
 =================================  ==========================================
 
 A separate depth folder (``--depth DIR``) may hold any of these names, or
@@ -44,6 +47,8 @@ def depth_names(image_name) -> list[str]:
     --------
     >>> depth_names("pcd0123r.png")[:2]
     ['pcd0123d.tiff', 'pcd0123r_depth.tiff']
+    >>> depth_names("pcd0123r.png")[-1]
+    'pcd0123.txt'
     >>> depth_names("0_abc_RGB.png")[0]
     '0_abc_perfect_depth.tiff'
     """
@@ -51,7 +56,10 @@ def depth_names(image_name) -> list[str]:
     names = []
     if stem.endswith("_RGB"):
         names.append(f"{stem[: -len('_RGB')]}_perfect_depth.tiff")
-    names += [f"{image_id_for_image(image_name)}d.tiff", f"{stem}_depth.tiff", f"{stem}_depth.png"]
+    image_id = image_id_for_image(image_name)
+    names += [f"{image_id}d.tiff", f"{stem}_depth.tiff", f"{stem}_depth.png"]
+    if image_id != stem:  # a Cornell image: its point cloud, last, as the slowest to read
+        names.append(f"{image_id}.txt")
     return list(dict.fromkeys(names))
 
 

@@ -9,6 +9,7 @@ import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from .files import atomic_path
+from .point_clouds import point_cloud_depth
 from .problems import InputError
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
@@ -110,6 +111,8 @@ def read_depth(path) -> np.ndarray:
     Float TIFFs are taken as metres (Cornell, Jacquard, pix2grasp); integer
     images (16-bit PNG or TIFF, as RealSense cameras save them) as
     millimetres. Compressed TIFFs (LZW, deflate) are read through imagecodecs.
+    A ``.txt`` file is a Cornell point cloud, made into the depth image its
+    ``d.tiff`` would be (:func:`~.point_clouds.point_cloud_depth`).
 
     Parameters
     ----------
@@ -128,6 +131,8 @@ def read_depth(path) -> np.ndarray:
     import tifffile
 
     path = Path(path)
+    if path.suffix.lower() == ".txt":
+        return point_cloud_depth(path)
     try:
         if path.suffix.lower() in (".tif", ".tiff"):
             a = np.asarray(tifffile.imread(str(path)))
