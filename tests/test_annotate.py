@@ -7,13 +7,14 @@ import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
 from peer_layout import assert_cornell_tree
+from point_cloud_files import write_cloud
 
 from pix2grasp.annotator.annotate import annotate, cluster_candidates, label_image
 from pix2grasp.cli import main
 from pix2grasp.datasets import CornellDataset, read_cornell_rectangles
 from pix2grasp.datasets.crop import SquareCrop
 from pix2grasp.datasets.geometry import angle_difference, params_to_corners
-from pix2grasp.datasets.images import write_rgb
+from pix2grasp.datasets.images import read_depth, write_rgb
 from pix2grasp.datasets.tables import read_table
 from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
 from pix2grasp.generators.pix2pix.config import TrainConfig
@@ -218,6 +219,20 @@ def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(
     assert read is not None and read.shape == read_rgb(image).shape[:2]
     with pytest.raises(ValueError, match="translate_to must be one of centroid, top"):
         annotate(tiny_model, tiny_scenes / "01", "unused", translate_to="middle")
+
+
+def test_annotate_takes_its_depth_from_the_point_clouds_of_cornell_as_published(tiny_model, tiny_scenes, tmp_path):
+    """Photos with pcdXXXX.txt beside them and no d.tiff: the depth the model's masks need comes from the cloud,
+    and the tree annotate writes carries it as the d.tiff the peers' loaders read."""
+    s = next(iter(CornellDataset(tiny_scenes)))
+    depth = read_depth(s.root / s.depth)
+    published = tmp_path / "published"
+    write_rgb(published / f"{s.image_id}r.png", s.read_image())
+    write_cloud(published / f"{s.image_id}.txt", depth, np.isfinite(depth) & (depth > 0))
+    summary = annotate(tiny_model, published, tmp_path / "out", fallback="geometric", progress=False)
+    assert summary["labelled"] == 1 and summary["with_depth"] == 1
+    (tiff,) = (tmp_path / "out").rglob("pcd*d.tiff")
+    np.testing.assert_allclose(read_depth(tiff), depth, atol=1e-5)
 
 
 def test_a_thin_object_with_a_ragged_mask_moves_to_its_centroid_with_a_dent_limit():
