@@ -36,7 +36,8 @@ real photos), feed depth (``depth_channel``), say how labels are sized
 (``refine``: validation scores the sizes annotate will give) and ordered
 (``rank``: a ranker fitted on the training folds' labels, or votes alone), train
 again on all its training objects to the step validation chose (``refit``), make
-one pair per image (``targets``), learn from a seeded share of the training folds' objects
+one pair per image (``targets``), label held-out photos without their depth (``held_depth`` False: as
+photos from an RGB camera; the baseline too), learn from a seeded share of the training folds' objects
 (``objects``: a learning curve), or train several runs on the same pairs whose checkpoints
 vote together, an ensemble (``annotate -m RUN``; its train minutes are the runs' sum): ``train``'s
 ``members`` (seeds ``seed``, ``seed + 1``, ..., as ``train --members`` makes them), and the
@@ -383,6 +384,13 @@ RECIPES = {
     # they gain 3 images together); the depth channel was last measured on the recipe of 2026-12-16.
     **_depth_mask_sets(" depth mask top shallow depth channel", annotate=_TOP_SHALLOW,
                        seed_sets=_SEED_SETS[:2], depth_channel=True),
+    # The README's recipe and the bundled model's on photos without depth (an RGB camera's): trained on Cornell's depth
+    # as ever, annotate then finds the masks by colour and moves labels to the mask's centroid, as the baseline does.
+    # Their runs, annotated again.
+    **{f"{name} photos without depth": {**recipe, "held_depth": False} for name, recipe in README_SETS.items()},
+    "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat depth mask top shallow photos "
+    "without depth": {**_on_depth_masks(_no_validation(0, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW})),
+                      "held_depth": False},
     # The three-member recipe on fresh seeds (the README's until 2026-12-22), the twin of the depth-mask, top and
     # shallow rows' fresh seeds above (that combination was put together after its parts' numbers on the four seed
     # sets): did its lead hold on draws no choice was made on? It did, and the combination became the defaults.
@@ -407,14 +415,15 @@ def read_objects(path=OBJECTS) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def link_tree(data: Path, rows: list[dict], out: Path, labels: bool = True) -> Path:
-    """A Cornell tree at ``out`` of the images in ``rows`` (files linked), with a ``z.txt`` of object ids."""
+def link_tree(data: Path, rows: list[dict], out: Path, labels: bool = True, depth: bool = True) -> Path:
+    """A Cornell tree at ``out`` of the images in ``rows`` (files linked; their depth too unless ``depth`` is False),
+    with a ``z.txt`` of object ids."""
     from pix2grasp.datasets.cornell import write_object_ids
     from pix2grasp.datasets.files import link_or_copy
 
     src = next(p.parent for p in sorted(Path(data).rglob("pcd*r.png")))
     for r in rows:
-        for suffix in ("r.png", "d.tiff") + (("cpos.txt", "cneg.txt") if labels else ()):
+        for suffix in ("r.png",) + (("d.tiff",) if depth else ()) + (("cpos.txt", "cneg.txt") if labels else ()):
             f = src / f"{r['image_id']}{suffix}"
             if f.is_file() and not (out / "01" / f.name).exists():
                 link_or_copy(f, out / "01" / f.name)
@@ -541,10 +550,11 @@ def score(annotations: Path, gt: Path, pix2pix_only: bool, top_k: int = 1, sheet
     return per_image(result)
 
 
-def fold_dirs(out: Path, name: str, fold: str) -> tuple[Path, Path, Path]:
-    """A fold's data folder (its trees and pairs), its held-out tree, and the recipe's scoring folder for it."""
+def fold_dirs(out: Path, name: str, fold: str, depth: bool = True) -> tuple[Path, Path, Path]:
+    """A fold's data folder (its trees and pairs), its held-out tree (without the photos' depth unless ``depth``),
+    and the recipe's scoring folder for it."""
     base = out / "data" / f"fold{fold}"
-    return base, base / "held", out / name.replace(" ", "_") / f"fold{fold}"
+    return base, base / ("held" if depth else "held_without_depth"), out / name.replace(" ", "_") / f"fold{fold}"
 
 
 def pool_accuracy(work: Path, held: Path) -> float:
@@ -578,8 +588,8 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     targets = p.get("targets", "all")
     share = p.get("objects", 1.0)
     held_rows = [r for r in objects if r["fold"] == fold]
-    base, held, work = fold_dirs(out, name, fold)
-    link_tree(data, held_rows, held)
+    base, held, work = fold_dirs(out, name, fold, recipe.get("held_depth", True))
+    link_tree(data, held_rows, held, depth=recipe.get("held_depth", True))
 
     def fold_pairs(val_fraction: float, drawn: int = p.get("objects_seed", 0)) -> Path:
         """The pairs (made once) of the training folds' objects (the recipe's share of them, its ``drawn``-th
@@ -864,7 +874,7 @@ def main():
                 with results.open("a") as f:
                     f.write(json.dumps(row) + "\n")
             if "alone_pool" not in row:  # a row from before the column: its labels are on disk, no training needed
-                _, held, work = fold_dirs(args.out, tag, fold)
+                _, held, work = fold_dirs(args.out, tag, fold, recipe.get("held_depth", True))
                 row["alone_pool"] = pool_accuracy(work, held)
             rows.append(row)
         s = summarise(rows)
