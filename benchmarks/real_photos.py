@@ -49,8 +49,8 @@ Run (one torch job at a time on a 2-core machine):
     python benchmarks/real_photos.py --data ../shared/data/cornell-sample --out /tmp/real
     python benchmarks/real_photos.py --data DATA --out /tmp/real --recipes "region 256px sizes-as-drawn" layer
 
-Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds (``--rescore`` scores
-them again from their cached runs, for columns added since). ``--reach`` trains nothing: it takes finished
+Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds (``--rescore`` labels and scores
+them again from their cached runs, for columns added since or code changed since). ``--reach`` trains nothing: it takes finished
 rows as draws of one recipe (by default the README recipe's six seed sets) and prints how often a new
 training would clear the baseline + 15 points on each fold and on every fold (:func:`clear_chance`).
 """
@@ -61,6 +61,7 @@ import argparse
 import csv
 import hashlib
 import json
+import shutil
 from dataclasses import asdict, replace
 from itertools import product
 from pathlib import Path
@@ -569,6 +570,13 @@ def per_image(result) -> tuple[float, dict]:
     return result.accuracy, dict(zip(result.image_id.tolist(), result.correct.tolist()))
 
 
+def fresh(folder: Path) -> Path:
+    """``folder`` emptied: ``annotate`` resumes from the labels an earlier run left there, and a row scored again
+    (``--rescore``) must be labelled by today's code."""
+    shutil.rmtree(folder, ignore_errors=True)
+    return folder
+
+
 def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict], fold: str,
              every_checkpoint: bool = True) -> dict:
     """Train on the other folds, annotate and score the held-out one.
@@ -664,7 +672,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         if tag == "latest" and latest == model:  # without validation the model is the final weights: "alone"'s labels
             row["latest"], row["latest_correct"] = row["alone"], row["alone_correct"]
             continue
-        dest = work / f"annotate_{tag}"
+        dest = fresh(work / f"annotate_{tag}")
         annotate(latest if tag == "latest" else model, held, dest, device="cpu", progress=False,
                  problems=Problems(echo=None), **{"fallback": None, **options, **kw})
         row[tag], row[tag + "_correct"] = score(dest, held, pix2pix_only=tag not in ("fallback", "ranked"),
@@ -675,7 +683,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     for checkpoint in sorted((runs[0] / "checkpoints").glob("step_*.pt")) if every_checkpoint else []:
         at_step = [r / "checkpoints" / checkpoint.name for r in runs]  # an ensemble's runs at the same step
         for order in every:
-            dest = work / "every_checkpoint" / f"{checkpoint.stem}_{order}"
+            dest = fresh(work / "every_checkpoint" / f"{checkpoint.stem}_{order}")
             kw = dict(rank="learned", fallback="ranked") if order == "ranked" else dict(rank=order)
             annotate(at_step, held, dest, device="cpu", progress=False, problems=Problems(echo=None),
                      route_mode="auto", **{"fallback": None, **options, **kw})
