@@ -392,6 +392,15 @@ RECIPES = {
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat depth mask top shallow photos "
     "without depth": {**_on_depth_masks(_no_validation(0, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW})),
                       "held_depth": False},
+    # One generator, seeds 0 to 11, on photos without depth: trained on depth masks (the README's recipe since
+    # 2026-12-22, as the bundled model is) or on colour masks (before; a colour model never needs depth), both labelled
+    # with annotate's defaults of today. Which one-generator recipe should a bundled model that meets RGB photos have?
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm"
+       f"{masks} top shallow photos without depth": {**recipe, "held_depth": False}
+       for k in range(12) for masks, recipe in (
+           (" depth mask", _on_depth_masks(_no_validation(k, bn_batches=100, annotate={**_ANNOTATE_DEFAULTS,
+                                                                                     **_TOP_SHALLOW}))),
+           ("", _no_validation(k, bn_batches=100, annotate={**_ANNOTATE_DEFAULTS, **_TOP_SHALLOW})))},
     # The three-member recipe on fresh seeds (the README's until 2026-12-22), the twin of the depth-mask, top and
     # shallow rows' fresh seeds above (that combination was put together after its parts' numbers on the four seed
     # sets): did its lead hold on draws no choice was made on? It did, and the combination became the defaults.
