@@ -50,7 +50,7 @@ Run (one torch job at a time on a 2-core machine):
     python benchmarks/real_photos.py --data DATA --out /tmp/real --recipes "region 256px sizes-as-drawn" layer
 
 Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds (``--rescore`` labels and scores
-them again from their cached runs, for columns added since or code changed since). ``--reach`` trains nothing: it takes finished
+them again from their cached runs, for columns or code added since). ``--reach`` trains nothing: it takes finished
 rows as draws of one recipe (by default the README recipe's six seed sets) and prints how often a new
 training would clear the baseline + 15 points on each fold and on every fold (:func:`clear_chance`).
 """
@@ -114,6 +114,11 @@ def _three_member_sets(variant: str = "", steps: int = 1000, annotate: dict | No
 def _on_depth_masks(recipe: dict) -> dict:
     """``recipe`` on pairs whose object masks are completed by depth (``pairs --depth-mask``)."""
     return {**recipe, "pairs": {**recipe["pairs"], "depth_mask": True}}
+
+
+def _without_depth(recipe: dict) -> dict:
+    """``recipe`` scored on held-out photos without their depth (an RGB camera's; the baseline too)."""
+    return {**recipe, "held_depth": False}
 
 
 def _depth_mask_sets(variant: str, annotate: dict | None = None, seed_sets: tuple = _SEED_SETS, **train) -> dict:
@@ -388,19 +393,16 @@ RECIPES = {
     # The README's recipe and the bundled model's on photos without depth (an RGB camera's): trained on Cornell's depth
     # as ever, annotate then finds the masks by colour and moves labels to the mask's centroid, as the baseline does.
     # Their runs, annotated again.
-    **{f"{name} photos without depth": {**recipe, "held_depth": False} for name, recipe in README_SETS.items()},
+    **{f"{name} photos without depth": _without_depth(recipe) for name, recipe in README_SETS.items()},
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat depth mask top shallow photos "
-    "without depth": {**_on_depth_masks(_no_validation(0, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW})),
-                      "held_depth": False},
+    "without depth": _without_depth(_on_depth_masks(_no_validation(0, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW}))),
     # One generator, seeds 0 to 11, on photos without depth: trained on depth masks (the README's recipe since
     # 2026-12-22, as the bundled model is) or on colour masks (before; a colour model never needs depth), both labelled
     # with annotate's defaults of today. Which one-generator recipe should a bundled model that meets RGB photos have?
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm"
-       f"{masks} top shallow photos without depth": {**recipe, "held_depth": False}
-       for k in range(12) for masks, recipe in (
-           (" depth mask", _on_depth_masks(_no_validation(k, bn_batches=100, annotate={**_ANNOTATE_DEFAULTS,
-                                                                                     **_TOP_SHALLOW}))),
-           ("", _no_validation(k, bn_batches=100, annotate={**_ANNOTATE_DEFAULTS, **_TOP_SHALLOW})))},
+       f"{masks} top shallow photos without depth": _without_depth(on_masks(_no_validation(
+           k, bn_batches=100, annotate={**_ANNOTATE_DEFAULTS, **_TOP_SHALLOW})))
+       for k in range(12) for masks, on_masks in ((" depth mask", _on_depth_masks), ("", dict))},  # dict: as it is
     # The three-member recipe on fresh seeds (the README's until 2026-12-22), the twin of the depth-mask, top and
     # shallow rows' fresh seeds above (that combination was put together after its parts' numbers on the four seed
     # sets): did its lead hold on draws no choice was made on? It did, and the combination became the defaults.
@@ -605,8 +607,9 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     targets = p.get("targets", "all")
     share = p.get("objects", 1.0)
     held_rows = [r for r in objects if r["fold"] == fold]
-    base, held, work = fold_dirs(out, name, fold, recipe.get("held_depth", True))
-    link_tree(data, held_rows, held, depth=recipe.get("held_depth", True))
+    with_depth = recipe.get("held_depth", True)
+    base, held, work = fold_dirs(out, name, fold, with_depth)
+    link_tree(data, held_rows, held, depth=with_depth)
 
     def fold_pairs(val_fraction: float, drawn: int = p.get("objects_seed", 0)) -> Path:
         """The pairs (made once) of the training folds' objects (the recipe's share of them, its ``drawn``-th
