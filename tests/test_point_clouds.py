@@ -53,11 +53,18 @@ def test_fill_is_the_identity_where_everything_was_seen_and_refuses_an_empty_ima
 def test_a_cornell_image_finds_its_cloud_after_its_tiff(tmp_path):
     image = tmp_path / "pcd0100r.png"
     Image.fromarray(np.zeros((480, 640, 3), np.uint8)).save(image)
-    assert find_depth(image) is None
+    (tmp_path / "pcd0100cpos.txt").write_text("1 1\n9 1\n9 5\n1 5\n")
+
+    def recorded():  # the depth the dataset names, as a table's depth column would
+        (sample,) = CornellDataset(tmp_path)
+        return sample.depth and tmp_path / sample.depth
+
+    assert find_depth(image) is None and recorded() is None
     (tmp_path / "pcd0100.txt").write_text(HEADER.format(n=0))
-    assert find_depth(image) == tmp_path / "pcd0100.txt"
+    assert find_depth(image) == recorded() == tmp_path / "pcd0100.txt"
     (tmp_path / "pcd0100d.tiff").write_bytes(b"")
-    assert find_depth(image) == tmp_path / "pcd0100d.tiff"  # the converted depth, when there is one
+    # the converted depth, when there is one
+    assert find_depth(image) == recorded() == tmp_path / "pcd0100d.tiff"
     # Only a Cornell image's id names a cloud: notes.txt beside notes.png is not depth.
     Image.fromarray(np.zeros((4, 4, 3), np.uint8)).save(tmp_path / "notes.png")
     (tmp_path / "notes.txt").write_text("not a cloud")

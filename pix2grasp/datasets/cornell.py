@@ -24,6 +24,7 @@ from .problems import InputError, Problems
 __all__ = [
     "GraspSample",
     "CornellDataset",
+    "cornell_depth_names",
     "read_cornell_rectangles",
     "format_cornell_rectangles",
     "write_cornell_rectangles",
@@ -90,6 +91,35 @@ def image_id_for_image(image_name) -> str:
     stem = Path(image_name).stem
     m = _PCD_IMAGE.match(stem)
     return m.group(1) if m else stem
+
+
+def cornell_depth_names(image_name) -> list[str]:
+    """Cornell's names for the depth of an image, in the order they are read.
+
+    ``<id>d.tiff`` (the depth image the field's conversion writes, and every tree
+    pix2grasp writes), then, for a Cornell-named image only, the point cloud the
+    dataset ships, ``<id>.txt`` (:mod:`.point_clouds`): a ``notes.txt`` beside
+    ``notes.png`` is not depth.
+
+    Parameters
+    ----------
+    image_name : str or Path
+        The image's file name (a path's folders are ignored).
+
+    Returns
+    -------
+    names : list of str
+        One or two file names, to be looked for beside the image.
+
+    Examples
+    --------
+    >>> cornell_depth_names("01/pcd0123r.png")
+    ['pcd0123d.tiff', 'pcd0123.txt']
+    >>> cornell_depth_names("cup.png")
+    ['cupd.tiff']
+    """
+    image_id = image_id_for_image(image_name)
+    return [f"{image_id}d.tiff"] + ([f"{image_id}.txt"] if image_id != Path(image_name).stem else [])
 
 
 def label_path_for_image(image_path, kind: str = "cpos") -> Path:
@@ -316,10 +346,7 @@ class CornellDataset:
         except InputError as err:
             self.problems.add_error(err, kind="bad label files")
             return None
-        depth = image.with_name(f"{image_id}d.tiff")
-        if not depth.is_file():  # the point cloud Cornell ships, read as its d.tiff would be (.point_clouds)
-            cloud = image.with_name(f"{image_id}.txt")
-            depth = cloud if image_id != image.stem and cloud.is_file() else None
+        depth = next((p for p in map(image.with_name, cornell_depth_names(image.name)) if p.is_file()), None)
         return GraspSample(
             image_id=image_id,
             image=image.relative_to(self.root).as_posix(),

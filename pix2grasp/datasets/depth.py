@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cornell import image_id_for_image
+from .cornell import cornell_depth_names
 
 __all__ = ["DEPTH_RANGE", "depth_channel", "depth_names", "find_depth"]
 
@@ -56,10 +56,9 @@ def depth_names(image_name) -> list[str]:
     names = []
     if stem.endswith("_RGB"):
         names.append(f"{stem[: -len('_RGB')]}_perfect_depth.tiff")
-    image_id = image_id_for_image(image_name)
-    names += [f"{image_id}d.tiff", f"{stem}_depth.tiff", f"{stem}_depth.png"]
-    if image_id != stem:  # a Cornell image: its point cloud, last, as the slowest to read
-        names.append(f"{image_id}.txt")
+    cornell = cornell_depth_names(image_name)
+    # Cornell's point cloud, where there is one, last: the slowest to read.
+    names += cornell[:1] + [f"{stem}_depth.tiff", f"{stem}_depth.png"] + cornell[1:]
     return list(dict.fromkeys(names))
 
 
