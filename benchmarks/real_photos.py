@@ -133,6 +133,10 @@ SHALLOW = 6.0
 #: What annotate's defaults add since 2026-12-22 to :data:`_ANNOTATE_DEFAULTS`: the top and the dent limit.
 _TOP_SHALLOW = dict(translate_to="top", max_concavity=SHALLOW)
 
+#: The span limits the bundled recipe's rows try (what a row's name adds, annotate's options): none (as it ships),
+#: the whole mask's, and the top's where depth shows one (the whole mask's where not).
+_BUNDLED_SPANS = (("", {}), (" span limit", dict(span_limit=True)), (" top span", dict(span_limit=True, top_span=True)))
+
 #: The README's recipe (``pairs``', ``train``'s and ``annotate``'s defaults since 2026-12-22: depth masks, the top, the
 #: dent limit), one row per seed set: its six draws. It won on the fresh seeds under a rule written before they were
 #: scored; its four other sets are the ones it was put together on.
@@ -323,9 +327,12 @@ RECIPES = {
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat batchnorm": _no_validation(
         0, bn_batches=100, annotate=_BUNDLED_ANNOTATE),
     # The bundled model's recipe since 2026-12-22, as the defaults became: depth masks, the top and the dent limit
-    # (its span limit still off, its statistics the moving averages).
-    "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat depth mask top shallow":
-        _on_depth_masks(_no_validation(0, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW})),
+    # (its statistics the moving averages), seeds 0 to 11, with each of _BUNDLED_SPANS. Each seed's weights are those
+    # of the one-generator defaults' row of that seed below (bn_batches changes only the statistics saved beside
+    # them): which statistics and which span limit should `make model` ship? The top span, since 2026-12-24.
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1{span} seat depth mask top "
+       f"shallow": _on_depth_masks(_no_validation(k, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW, **limit}))
+       for k in range(12) for span, limit in _BUNDLED_SPANS},
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
@@ -394,8 +401,10 @@ RECIPES = {
     # as ever, annotate then finds the masks by colour and moves labels to the mask's centroid, as the baseline does.
     # Their runs, annotated again.
     **{f"{name} photos without depth": _without_depth(recipe) for name, recipe in README_SETS.items()},
-    "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat depth mask top shallow photos "
-    "without depth": _without_depth(_on_depth_masks(_no_validation(0, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW}))),
+    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1{span} seat depth mask top "
+       f"shallow photos without depth": _without_depth(_on_depth_masks(_no_validation(
+           k, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW, **limit})))
+       for k in range(12) for span, limit in _BUNDLED_SPANS},
     # One generator, seeds 0 to 11, on photos without depth: trained on depth masks (the README's recipe since
     # 2026-12-22, as the bundled model is) or on colour masks (before; a colour model never needs depth), both labelled
     # with annotate's defaults of today. Which one-generator recipe should a bundled model that meets RGB photos have?
@@ -415,7 +424,7 @@ RECIPES = {
 }
 #: Train options added after runs were cached, each at its value that trains as those runs did.
 _LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0, "colour": 0.0,
-                  "depth_mask": False, "translate_to": "top"}
+                  "depth_mask": False, "translate_to": "top", "top_span": False}
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps, BatchNorm's
 #: moving-average statistics (as every row before the ``batchnorm`` ones was trained).
 BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1, bn_batches=0)
@@ -673,7 +682,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     # (2026-12-17), the span limit and the seat on the object (2026-12-18), the top and the dent limit (2026-12-22)
     # was scored so.
     options = {"scales": (1.0,), "support_weight": 0.0, "span_limit": False, "seat": False,
-               "translate_to": "centroid", "max_concavity": None, **recipe.get("annotate", {})}
+               "translate_to": "centroid", "top_span": False, "max_concavity": None, **recipe.get("annotate", {})}
     # The baseline's rectangle ranked among the generated ones needs the run's ranker.
     ranked = best.get("ranker") is not None and TrainConfig.from_dict(best["config"]).rank == "learned"
     # Pix2Pix's labels alone (fallback None) unless a tag says otherwise.
