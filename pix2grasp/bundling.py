@@ -2,15 +2,18 @@
 
 The recipe (:data:`BUNDLE_RECIPE`) is ``train``'s default recipe with one
 member, not three (the file stays under 10 MB), and BatchNorm's moving-average
-statistics (``bn_batches`` 0, as the shipped file was made), on the pairs of a real Cornell
+statistics (``bn_batches`` 0: over twelve seeds level with recomputed ones,
+84.8 against 84.5 % on the real-photo benchmark), on the pairs of a real Cornell
 folder without a validation split: every image is learned from, and the final
 weights are exported in fp16 with their provenance
 (:func:`~pix2grasp.generators.pix2pix.bundle.export_generator`). Its pairs'
 object masks are completed by the photos' depth (``pairs``' default since
 2026-12-22), so ``annotate`` completes its masks alike where it finds depth.
 Like every model of ``train``'s defaults it labels with the sizes it draws
-(``refine='none'``), and it carries no span limit (``opening_p95`` 0: every
-regular object moves to its centroid, or its top's; see ``make_bundled_model``).
+(``refine='none'``). Its span limit judges the object's top where depth shows
+one (``top_span``), so a regular object with depth moves to its top's centroid
+wherever the jaws span that top, and one without depth keeps the generator's
+position where the jaws cannot span its whole mask (see ``make_bundled_model``).
 Only the weights go into the package, never the images.
 
 ``pretrain_steps > 0`` first pre-trains the generator on synthetic scenes seen
@@ -78,7 +81,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     # One generator: three would pass 10 MB. BatchNorm's moving-average statistics, as the shipped file was made:
     # recomputing them (train's default since 2026-12-20) cost this recipe's seed 0 3 to 5 points on the real-photo
     # benchmark (78.4 % alone against 75.4 and 73.6 % with two draws of the batches) where it gained ensembles 3.
-    cfg = TrainConfig(seed=seed, members=1, bn_batches=0)
+    cfg = TrainConfig(seed=seed, members=1, bn_batches=0, top_span=True)
     tuned, runs = replace(cfg, steps=r["steps"]), []
     data = f"{len(list_images(real))} real Cornell images ({Path(real).resolve().name}), every one learned from"
     if r["pretrain_steps"]:
@@ -114,11 +117,11 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
         "train_seconds": round(sum(float(load_checkpoint(done / "latest.pt")["metrics"].get("seconds", 0))
                                    for done in runs)),
     }
-    # No span limit (annotate --span-limit): on synthetic scenes, whose grasps open wider than the real labels
-    # (median 94 px against 37), the real labels' widest openings cost Pix2Pix alone 12 points (70.0 -> 58.3 %,
-    # with the seat or without), while on the real-photo benchmark this recipe's seed 0 with the seat scores 85.1
-    # against 85.2 % with the baseline ranked in (81.8 against 78.5 % alone; measured on 2026-12-18).
-    return export_generator(run / "latest.pt", out, provenance=provenance, config={"opening_p95": 0.0})
+    # The span limit judged on the top (top_span): over twelve seeds of this recipe on the real-photo benchmark,
+    # Pix2Pix alone 624 of 720 against 625 with no limit on photos with depth (the top is a strip the jaws span),
+    # 581 against 542 without depth (a standing box's whole mask is wider than the jaws, and its centroid on the side
+    # face is wrong); the limit on the whole mask, 610 with depth.
+    return export_generator(run / "latest.pt", out, provenance=provenance)
 
 
 def main(argv=None) -> None:

@@ -362,7 +362,8 @@ def info(checkpoint, as_json):
                    f"best-of {c.best_of}, L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, patch {c.patch}, "
                    f"refine {c.refine}, rank {c.rank}, ema {c.ema}, colour {c.colour}, seed {c.seed}")
         click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
-                   f"w {c.median_w:.1f} px; " + (f"widest openings {c.opening_p95:.1f} px (the span limit)"
+                   f"w {c.median_w:.1f} px; " + (f"widest openings {c.opening_p95:.1f} px (the span limit"
+                                                   + (", judged on the top where depth shows it)" if c.top_span else ")")
                                                    if c.opening_p95 else "no span limit")
                    + ("; object masks completed by depth where found" if c.depth_mask else "")
                    + f"; translated labels to the {c.translate_to}"
@@ -457,9 +458,10 @@ def extract(generated, out, inputs, thickness, filled, problems):
                    "object's centroid (the paper's). Default: the model's own, the one that kept more of its training "
                    "labels right (`pix2grasp info`): the top for a camera looking down whose labels close on it "
                    "(Cornell, the bundled model), the centroid for one at 45 deg (scenes --camera anukul).")
-@click.option("--top-span/--no-top-span", default=False, show_default=True,
+@click.option("--top-span/--no-top-span", default=None,
               help="With --translate-to top, the span limit judges the width of the object's top, where the label "
-                   "lands, not of its whole mask: a box lying on its side moves to its top however wide its side.")
+                   "lands, not of its whole mask: a box lying on its side moves to its top however wide its side. "
+                   "Default: the model's own (`pix2grasp info`): on for the bundled model, off for train's.")
 @click.option("--max-concavity", type=click.FloatRange(0.0, None), default=MAX_CONCAVITY, show_default=True,
               help="Px: with --route auto, an object below the solidity limit whose outline dents no deeper than this "
                    "counts as solid (a thin object's ragged edge dents it 2-4 px; a U or a handle, tens). 0: solidity "

@@ -363,9 +363,12 @@ def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp
     assert bundled.refine == "none"  # sizes as drawn: best on real photos
     assert bundled.depth_mask  # trained on pairs of pairs' default, so annotate completes its masks by depth alike
     assert bundled.translate_to == "top"  # Cornell's labels close on the top: they stay right moved there
+    # Its span limit judges the top where depth shows one: with depth level with none, without depth above it.
+    assert bundled.top_span and bundled.opening_p95 > bundled.median_w
     assert state["ranker"]["images"] > 0  # it carries the ranker fitted on its real training images
     info = CliRunner().invoke(main, ["info"])
     assert info.exit_code == 0 and p["weights_sha256"] in info.output and f"data: {p['data']}" in info.output
+    assert "(the span limit, judged on the top where depth shows it)" in info.output
     assert f"{len(state['ranker']['weights'])} features" in info.output  # a ranker of fewer features still loads
     images = tmp_path / "images"
     for s in list(CornellDataset(tiny_scenes))[:3]:

@@ -406,7 +406,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
 
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
-             span_limit: bool = True, seat: bool = True, translate_to: str | None = None, top_span: bool = False,
+             span_limit: bool = True, seat: bool = True, translate_to: str | None = None, top_span: bool | None = None,
              max_concavity: float | None = MAX_CONCAVITY,
              overlays: bool = False, shard: tuple[int, int] = (0, 1), fallback: str | None = "auto",
              device: str = "auto", batch_size: int = 8, seed: int = 0, depth_dir=None, problems: Problems | None = None,
@@ -478,9 +478,14 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
         object's top (Cornell's); for one at 45 deg whose labels sit at
         mid-height (the ``anukul`` scenes) the centroid is right: on the
         demo's held-out regular objects 95.0 % against 35.0 % with the top.
-    top_span : bool
+    top_span : bool, optional
         With ``translate_to='top'``, the span limit judges the width of the
-        object's top rather than of its whole mask (:func:`label_image`).
+        object's top rather than of its whole mask (:func:`label_image`); on an
+        image without depth there is no top, and the whole mask is judged.
+        Default: the model's own (``TrainConfig.top_span``): on for the bundled
+        model (over twelve seeds of its recipe on the real-photo benchmark,
+        Pix2Pix alone 624 of 720 against 625 with no span limit on photos with
+        depth, 581 against 542 without depth), off for ``train``'s.
     max_concavity : float, optional
         Px of each image: with ``route_mode='auto'``, an object whose mask
         falls below the solidity limit but whose outline dents no deeper
@@ -537,6 +542,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     refine_mode = refine_mode or cfg.refine
     translate_to = translate_to or cfg.translate_to
     to_top = translate_to == "top"  # label_image checks the name
+    top_span = cfg.top_span if top_span is None else top_span
     ranker = model.ranker if (rank or cfg.rank) == "learned" else None
     if fallback == "auto":
         fallback = "ranked" if ranker is not None else None

@@ -53,7 +53,7 @@ def weights_digest(generator: dict) -> str:
     return h.hexdigest()
 
 
-def export_generator(checkpoint, out, *, provenance: dict, config: dict | None = None) -> Path:
+def export_generator(checkpoint, out, *, provenance: dict) -> Path:
     """Write a checkpoint's generator alone, in fp16, with its provenance.
 
     Parameters
@@ -67,8 +67,6 @@ def export_generator(checkpoint, out, *, provenance: dict, config: dict | None =
         package version, the source checkpoint's step, the platform it was
         trained on (``trained_on``, where the checkpoint records it) and
         ``weights_sha256`` are added.
-    config : dict, optional
-        Fields of the checkpoint's ``TrainConfig`` to store otherwise.
 
     Returns
     -------
@@ -80,7 +78,7 @@ def export_generator(checkpoint, out, *, provenance: dict, config: dict | None =
     generator = {k: v.half() if v.is_floating_point() else v for k, v in state["generator"].items()}
     # ``init`` is a path on the training machine; the provenance says what the run started from.
     slim = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "step": int(state["step"]),
-            "config": {**state["config"], "init": "", **(config or {})}, "generator": generator,
+            "config": {**state["config"], "init": ""}, "generator": generator,
             "metrics": state.get("metrics", {}), "ranker": state.get("ranker"),
             "provenance": {**provenance, "package_version": __version__, "step": int(state["step"]),
                            **({"trained_on": state["platform"]} if "platform" in state else {}),

@@ -156,6 +156,9 @@ class TrainConfig:
     translate_to: str = _opt("top", "Where annotate moves a translated label by default (from the pairs): 'top' where "
                                     "more of the training labels stay right moved to the object's top than to its "
                                     "centroid (a camera looking down), else 'centroid' (one at 45 deg).")
+    top_span: bool = _opt(False, "Annotate's span limit judges the object's top where depth shows one, the whole "
+                                 "mask where not (annotate --top-span), by default: the bundled model's (make model); "
+                                 "off for train's.")
 
     @classmethod
     def paper(cls, **kw) -> "TrainConfig":
