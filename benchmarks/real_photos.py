@@ -136,6 +136,14 @@ _TOP_SHALLOW = dict(translate_to="top", max_concavity=SHALLOW)
 #: The span limits the bundled recipe's rows try (what a row's name adds, annotate's options): none (as it ships),
 #: the whole mask's, and the top's where depth shows one (the whole mask's where not).
 _BUNDLED_SPANS = (("", {}), (" span limit", dict(span_limit=True)), (" top span", dict(span_limit=True, top_span=True)))
+#: The bundled model's recipe since 2026-12-22, as the defaults became: depth masks, the top and the dent limit (its
+#: statistics the moving averages), seeds 0 to 11, with each of :data:`_BUNDLED_SPANS`. Each seed's weights are those of
+#: the one-generator defaults' row of that seed (bn_batches changes only the statistics saved beside them): which
+#: statistics and which span limit should `make model` ship? The top span, since 2026-12-24.
+BUNDLED_SEEDS = {f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1{span} seat depth mask "
+                 f"top shallow": _on_depth_masks(_no_validation(
+                     k, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW, **limit}))
+                 for k in range(12) for span, limit in _BUNDLED_SPANS}
 
 #: The README's recipe (``pairs``', ``train``'s and ``annotate``'s defaults since 2026-12-22: depth masks, the top, the
 #: dent limit), one row per seed set: its six draws. It won on the fresh seeds under a rule written before they were
@@ -326,13 +334,7 @@ RECIPES = {
        _no_validation(k, bn_batches=100, annotate=_ANNOTATE_DEFAULTS) for k in range(12)},
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat batchnorm": _no_validation(
         0, bn_batches=100, annotate=_BUNDLED_ANNOTATE),
-    # The bundled model's recipe since 2026-12-22, as the defaults became: depth masks, the top and the dent limit
-    # (its statistics the moving averages), seeds 0 to 11, with each of _BUNDLED_SPANS. Each seed's weights are those
-    # of the one-generator defaults' row of that seed below (bn_batches changes only the statistics saved beside
-    # them): which statistics and which span limit should `make model` ship? The top span, since 2026-12-24.
-    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1{span} seat depth mask top "
-       f"shallow": _on_depth_masks(_no_validation(k, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW, **limit}))
-       for k in range(12) for span, limit in _BUNDLED_SPANS},
+    **BUNDLED_SEEDS,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
@@ -401,10 +403,7 @@ RECIPES = {
     # as ever, annotate then finds the masks by colour and moves labels to the mask's centroid, as the baseline does.
     # Their runs, annotated again.
     **{f"{name} photos without depth": _without_depth(recipe) for name, recipe in README_SETS.items()},
-    **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1{span} seat depth mask top "
-       f"shallow photos without depth": _without_depth(_on_depth_masks(_no_validation(
-           k, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW, **limit})))
-       for k in range(12) for span, limit in _BUNDLED_SPANS},
+    **{f"{name} photos without depth": _without_depth(recipe) for name, recipe in BUNDLED_SEEDS.items()},
     # One generator, seeds 0 to 11, on photos without depth: trained on depth masks (the README's recipe since
     # 2026-12-22, as the bundled model is) or on colour masks (before; a colour model never needs depth), both labelled
     # with annotate's defaults of today. Which one-generator recipe should a bundled model that meets RGB photos have?
