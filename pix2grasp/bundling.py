@@ -78,9 +78,9 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
                     progress=progress)
     # A work folder made before depth masks (2026-12-22) holds colour pairs and runs trained on them: not resumed.
     masks = "_depthmask" if r["depth_mask"] else ""
-    # One generator: three would pass 10 MB. BatchNorm's moving-average statistics, as the shipped file was made:
-    # recomputing them (train's default since 2026-12-20) cost this recipe's seed 0 3 to 5 points on the real-photo
-    # benchmark (78.4 % alone against 75.4 and 73.6 % with two draws of the batches) where it gained ensembles 3.
+    # One generator: three would pass 10 MB. BatchNorm's moving-average statistics: recomputing them (train's default
+    # since 2026-12-20) is level for this recipe over twelve seeds of the real-photo benchmark (84.5 against 84.8 %
+    # alone, ahead on 5 of the 12), where it gained ensembles 3 points.
     cfg = TrainConfig(seed=seed, members=1, bn_batches=0, top_span=True)
     tuned, runs = replace(cfg, steps=r["steps"]), []
     data = f"{len(list_images(real))} real Cornell images ({Path(real).resolve().name}), every one learned from"
