@@ -335,6 +335,11 @@ RECIPES = {
     "region sizes-as-drawn 1000 steps no validation seed0 scales 0.8,1 support 1 seat batchnorm": _no_validation(
         0, bn_batches=100, annotate=_BUNDLED_ANNOTATE),
     **BUNDLED_SEEDS,
+    # The bundled recipe's twelve seeds voting as one model (their runs above, no training): does the vote of many
+    # draws steady the worst fold, where each draw alone misses it?
+    "region sizes-as-drawn 12 seeds 1000 steps no validation scales 0.8,1 support 1 top span seat depth mask top "
+    "shallow": _on_depth_masks(_no_validation(0, members=12, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW,
+                                                                       **dict(_BUNDLED_SPANS)[" top span"]})),
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
