@@ -144,6 +144,8 @@ BUNDLED_SEEDS = {f"region sizes-as-drawn 1000 steps no validation seed{k} scales
                  f"top shallow": _on_depth_masks(_no_validation(
                      k, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW, **limit}))
                  for k in range(12) for span, limit in _BUNDLED_SPANS}
+#: annotate's options as the bundled model meets them since 2026-12-24 (the top span).
+_BUNDLED_AS_SHIPPED = {**_BUNDLED_ANNOTATE, **_TOP_SHALLOW, **dict(_BUNDLED_SPANS)[" top span"]}
 
 #: The README's recipe (``pairs``', ``train``'s and ``annotate``'s defaults since 2026-12-22: depth masks, the top, the
 #: dent limit), one row per seed set: its six draws. It won on the fresh seeds under a rule written before they were
@@ -338,8 +340,11 @@ RECIPES = {
     # The bundled recipe's twelve seeds voting as one model (their runs above, no training): does the vote of many
     # draws steady the worst fold, where each draw alone misses it?
     "region sizes-as-drawn 12 seeds 1000 steps no validation scales 0.8,1 support 1 top span seat depth mask top "
-    "shallow": _on_depth_masks(_no_validation(0, members=12, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW,
-                                                                       **dict(_BUNDLED_SPANS)[" top span"]})),
+    "shallow": _on_depth_masks(_no_validation(0, members=12, annotate=_BUNDLED_AS_SHIPPED)),
+    # The bundled recipe trained on all eight turns and mirrors of its crops (train --rotate), the eight views annotate
+    # votes over: does a generator that has seen every view draw each better, or does it lose the camera's up?
+    **{f"region sizes-as-drawn 1000 steps no validation rotate seed{k} scales 0.8,1 support 1 top span seat depth mask "
+       f"top shallow": _on_depth_masks(_no_validation(k, rotate=True, annotate=_BUNDLED_AS_SHIPPED)) for k in range(12)},
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
