@@ -342,7 +342,8 @@ RECIPES = {
     "region sizes-as-drawn 12 seeds 1000 steps no validation scales 0.8,1 support 1 top span seat depth mask top "
     "shallow": _on_depth_masks(_no_validation(0, members=12, annotate=_BUNDLED_AS_SHIPPED)),
     # The bundled recipe trained on all eight turns and mirrors of its crops (train --rotate), the eight views annotate
-    # votes over: does a generator that has seen every view draw each better, or does it lose the camera's up?
+    # votes over: does a generator that has seen every view draw each better, or does it lose the camera's up? It
+    # loses it: seeds 0-2 were 20 images of 180 behind and the rest were not trained (docs, 2026-12-24).
     **{f"region sizes-as-drawn 1000 steps no validation rotate seed{k} scales 0.8,1 support 1 top span seat depth mask "
        f"top shallow": _on_depth_masks(_no_validation(k, rotate=True, annotate=_BUNDLED_AS_SHIPPED)) for k in range(12)},
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
