@@ -150,12 +150,13 @@ def report(out: Path, rows: list[str]) -> None:
     folds = {(row, k): read_fold(out, row, k) for row in rows for k in FOLDS}
     now = {k: sum(int(folds[(r, k)]["right"][folds[(r, k)]["rect_index"] == 0].sum()) for r in rows) for k in FOLDS}
     images = sum(int(f["image"].max()) + 1 for f in folds.values())
-    print(f"{len(rows)} rows, {images} held-out images with a label; annotate's first label right on {sum(now.values())} "
-          f"(folds {', '.join(str(now[k]) for k in FOLDS)})")
+    print(f"{len(rows)} rows, {images} held-out images with a label; annotate's first label right on "
+          f"{sum(now.values())} (folds {', '.join(str(now[k]) for k in FOLDS)})")
     grid = list(product(SIZE_FACTORS, SIZE_FACTORS))
+    weights = np.array(SUPPORT_WEIGHTS)
     for name, settings, count, nearest in (
             ("sizes (a on w, b on h)", grid, size_counts, np.abs(np.array(grid) - 1).sum(axis=1)),
-            ("support weight", SUPPORT_WEIGHTS, support_counts, np.abs(np.log((np.array(SUPPORT_WEIGHTS) + 0.01) / 1.01)))):
+            ("support weight", SUPPORT_WEIGHTS, support_counts, np.abs(np.log((weights + 0.01) / 1.01)))):
         counts = {k: sum(count(folds[(r, k)]) for r in rows) for k in FOLDS}
         pooled = sum(counts.values())
         chosen, right = nested(counts, nearest)
