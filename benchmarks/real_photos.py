@@ -341,6 +341,11 @@ RECIPES = {
     # draws steady the worst fold, where each draw alone misses it?
     "region sizes-as-drawn 12 seeds 1000 steps no validation scales 0.8,1 support 1 top span seat depth mask top "
     "shallow": _on_depth_masks(_no_validation(0, members=12, annotate=_BUNDLED_AS_SHIPPED)),
+    # ... and three at a time, the seed sets of the README's recipe: what members voting as annotate votes give
+    # against the members' first labels chosen by their agreement (docs, 2026-12-24).
+    **{f"region sizes-as-drawn 3 seeds 1000 steps no validation{sets} scales 0.8,1 support 1 top span seat depth mask "
+       f"top shallow": _on_depth_masks(_no_validation(seed, members=3, annotate=_BUNDLED_AS_SHIPPED))
+       for seed, sets in _SEED_SETS},
     # The bundled recipe trained on all eight turns and mirrors of its crops (train --rotate), the eight views annotate
     # votes over: does a generator that has seen every view draw each better, or does it lose the camera's up? It
     # loses it: seeds 0-2 were 20 images of 180 behind and the rest were not trained (docs, 2026-12-24).
