@@ -13,12 +13,18 @@ scored on those files against the folds' Cornell positives (Pix2Pix alone, the r
   The other folds' labels were drawn by runs that trained on the scored fold's images, so this estimate favours
   it over what a split inside ``train`` would give.
 
+and, for the rows of an ensemble's members labelled one by one (``--members``: each a single-seed row),
+
+* ``agreement`` - the members' first labels, the one the most other members' first labels match by the metric
+  itself first (ties: the higher rank score), against the members alone.
+
 Each setting is chosen for each fold on the other two folds (the rows given pooled: one recipe's seeds) and
 scored on that fold, so no fold picks its own; ties go to the setting nearest annotate's. Run (after the rows
 exist, e.g. the bundled recipe's twelve seeds)::
 
     python benchmarks/first_label.py --out /tmp/real
     python benchmarks/first_label.py --out /tmp/real --rows "region sizes-as-drawn 3 seeds 1000 steps ..."
+    python benchmarks/first_label.py --out /tmp/real --members "... seed0 ..." "... seed1 ..." "... seed2 ..."
 """
 
 from __future__ import annotations
@@ -174,13 +180,51 @@ def report(out: Path, rows: list[str]) -> None:
           f"({', '.join(str(stacked[k]) for k in FOLDS)})")
 
 
+def agreement(params: np.ndarray) -> np.ndarray:
+    """How many of the other rectangles (M, 5) each one matches by the rectangle metric, shape (M,), int."""
+    from pix2grasp.datasets.geometry import params_to_corners
+    from pix2grasp.datasets.metric import match_rectangles
+
+    m = len(params)
+    corners = params_to_corners(params)
+    pred, truth = np.repeat(np.arange(m), m), np.tile(np.arange(m), m)
+    # each pair (a, b) is an image of its own: a's rectangle against b's as the ground truth
+    right, _ = match_rectangles(corners[pred], np.arange(m * m), corners[truth], np.arange(m * m))
+    return right.reshape(m, m).sum(axis=1) - 1
+
+
+def report_agreement(out: Path, members: list[str]) -> None:
+    """Print, per fold, the images right with the members' first labels chosen by :func:`agreement`, and alone."""
+    chosen, alone = [], []
+    for k in FOLDS:
+        folds = [read_fold(out, row, k) for row in members]
+        firsts = [f["rect_index"] == 0 for f in folds]
+        images = np.unique(np.concatenate([f["image"][m] for f, m in zip(folds, firsts)]))
+        right = 0
+        for image in images:
+            at = [np.flatnonzero(m & (f["image"] == image)) for f, m in zip(folds, firsts)]
+            have = [(f, i[0]) for f, i in zip(folds, at) if len(i)]
+            params = np.array([f["params"][i] for f, i in have])
+            rank = np.nan_to_num(np.array([f["rank_score"][i] for f, i in have], dtype=np.float64), nan=-1.0)
+            best = np.lexsort((-rank, -agreement(params)))[0]
+            right += int(have[best][0]["right"][have[best][1]])
+        chosen.append(right)
+        alone.append([int(f["right"][m].sum()) for f, m in zip(folds, firsts)])
+    print(f"{len(members)} members' first labels by agreement: {sum(chosen)} ({', '.join(map(str, chosen))}); "
+          f"each member alone: {', '.join(str(sum(a[j] for a in alone)) for j in range(len(members)))}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, required=True, help="real_photos.py's --out, with the rows' folds done.")
     ap.add_argument("--rows", nargs="*", default=list(BUNDLED_ROWS),
                     help="Benchmark rows pooled as one recipe's draws (default: the bundled recipe's twelve seeds).")
+    ap.add_argument("--members", nargs="*", help="Single-seed rows of one ensemble's members: score 'agreement'.")
     args = ap.parse_args()
-    report(args.out, args.rows)
+    if args.members:
+        report_agreement(args.out, args.members)
+    else:
+        report(args.out, args.rows)
 
 
 if __name__ == "__main__":
