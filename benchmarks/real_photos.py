@@ -350,7 +350,13 @@ RECIPES = {
     # votes over: does a generator that has seen every view draw each better, or does it lose the camera's up? It
     # loses it: seeds 0-2 were 20 images of 180 behind and the rest were not trained (docs, 2026-12-24).
     **{f"region sizes-as-drawn 1000 steps no validation rotate seed{k} scales 0.8,1 support 1 top span seat depth mask "
-       f"top shallow": _on_depth_masks(_no_validation(k, rotate=True, annotate=_BUNDLED_AS_SHIPPED)) for k in range(12)},
+       f"top shallow": _on_depth_masks(_no_validation(k, rotate=True, annotate=_BUNDLED_AS_SHIPPED))
+       for k in range(12)},
+    # ... and turned by up to 15 degrees either way (train --tilt 15): new poses of the training objects that keep the
+    # camera's up, which the quarter turns lose.
+    **{f"region sizes-as-drawn 1000 steps no validation tilt 15 seed{k} scales 0.8,1 support 1 top span seat depth "
+       f"mask top shallow": _on_depth_masks(_no_validation(k, tilt=15.0, annotate=_BUNDLED_AS_SHIPPED))
+       for k in range(12)},
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
@@ -439,7 +445,7 @@ RECIPES = {
 }
 #: Train options added after runs were cached, each at its value that trains as those runs did.
 _LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0, "colour": 0.0,
-                  "depth_mask": False, "translate_to": "top", "top_span": False}
+                  "depth_mask": False, "translate_to": "top", "top_span": False, "tilt": 0.0}
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps, BatchNorm's
 #: moving-average statistics (as every row before the ``batchnorm`` ones was trained).
 BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1, bn_batches=0)

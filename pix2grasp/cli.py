@@ -278,6 +278,7 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("moment_weight")
 @_config_option("best_of")
 @_config_option("rotate", "--rotate/--no-rotate")
+@_config_option("tilt", type=click.FloatRange(0.0, 90.0))
 @_config_option("zoom", type=click.FloatRange(0.0, None))
 @_config_option("colour", type=click.FloatRange(0.0, 1.0))
 @_config_option("val_views")

@@ -106,6 +106,39 @@ def test_zoom_enlarges_object_and_rectangle_by_one_drawn_factor():
     assert np.abs(opening - 24 * factor).max() <= 3  # moved with the object, by the same factor (edges +-1 px)
 
 
+def test_tilt_turns_crop_mask_depth_and_rectangle_together_by_the_drawn_angle():
+    # A long bar across the middle, its rectangle across it: any turn shows in the bar's axis and the rectangle's.
+    data = _one_pair(128, box=(58, 70, 34, 94), rectangle=(64.0, 64.0, np.pi / 2, 12.0, 40.0))
+    index = np.zeros(32, int)
+    kw = dict(style=RectangleStyle(), jitter=0.0, flip=False, mask_channel=True, regions=True, depth_channel=True)
+    plain = data.batch(index, np.random.default_rng(5), **kw)
+    assert np.array_equal(plain["a"], data.batch(index, np.random.default_rng(5), tilt=0.0, **kw)["a"])  # no draw
+    tilted = data.batch(index, np.random.default_rng(5), tilt=20.0, **kw)
+    turns = np.random.default_rng(5).uniform(-20.0, 20.0, len(index))  # the draws, in the order batch takes them
+
+    def axis(on):  # the principal axis of each sample's pixels, degrees as seen (counter-clockwise, y down)
+        out = []
+        for m in on:
+            ys, xs = np.nonzero(m)
+            cov = np.cov(np.stack([xs, ys]))
+            v = np.linalg.eigh(cov)[1][:, -1]
+            out.append(np.degrees(np.arctan2(-v[1], v[0])))
+        return np.array(out)
+
+    def off(a, b):  # angle difference modulo 180, degrees
+        return np.abs((a - b + 90) % 180 - 90)
+
+    mask = tilted["a"][..., 3] > 127
+    # The depth and the image turned with the mask (their linear resampling blurs the edge by a pixel).
+    for other in (tilted["a"][..., 4] > 160, tilted["a"][..., 0] - tilted["a"][..., 1].astype(int) > 60):
+        assert (mask != other).sum(axis=(1, 2)).max() < 0.1 * mask.sum(axis=(1, 2)).min()
+    assert off(axis(mask), turns).max() < 1.5  # the bar turned by the drawn angle
+    region = tilted["regions"][:, 0, ..., 0] > 0.5
+    assert off(axis(region), turns + 90).max() < 3.0  # the rectangle, opening along the bar, turned as much
+    ys, xs = np.nonzero(region[0])
+    assert abs(xs.mean() - 64) < 1 and abs(ys.mean() - 64) < 1  # about the crop's centre
+
+
 def test_colour_changes_a_and_its_targets_not_the_geometry():
     data = _one_pair(64)
     index = np.zeros(16, int)

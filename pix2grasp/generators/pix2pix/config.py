@@ -110,6 +110,9 @@ class TrainConfig:
                               "mask and the rectangles stay. 0: off.")
     flip: bool = _opt(True, "Random horizontal flips.")
     rotate: bool = _opt(False, "Random quarter turns on top of the flip (all eight views of the crop in training).")
+    tilt: float = _opt(0.0, "Random in-plane turn of each training crop about its centre, up to this many degrees "
+                            "either way (uniform), its rectangles with it: new poses that keep the camera's up, "
+                            "which quarter turns (rotate) lose. 0: off.")
     val_views: int = _opt(8, "Views of each validation crop that vote, as annotate --views (1-8).")
     refine: str = _opt("none", "How annotate sizes this model's labels unless told otherwise, and how validation "
                                "scores them: 'none' (as drawn; best on real photos), 'fixed' (the training "

@@ -289,6 +289,19 @@ def redraw_validation(rows: list[dict], seed: int, by_object: bool = True) -> li
     return out
 
 
+def _tilt(a: np.ndarray, mask: np.ndarray, depth: np.ndarray, rects: np.ndarray, degrees: float):
+    """A square crop (S, S, 3), its mask and depth (S, S) and rectangles (K, 4, 2) turned together about the crop's
+    centre by ``degrees`` (counter-clockwise as seen)."""
+    s = a.shape[0]
+    # cv2 puts pixel centres at integers, the rectangles at half-integers: the same turn about each one's centre.
+    warp = cv2.getRotationMatrix2D(((s - 1) / 2, (s - 1) / 2), degrees, 1.0)
+    turn = np.column_stack([warp[:, :2], s / 2 - warp[:, :2] @ [s / 2, s / 2]])
+    kw = dict(dsize=(s, s), borderMode=cv2.BORDER_REFLECT_101)
+    return (cv2.warpAffine(a, warp, flags=cv2.INTER_LINEAR, **kw),
+            cv2.warpAffine(mask, warp, dsize=(s, s), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT),
+            cv2.warpAffine(depth, warp, flags=cv2.INTER_LINEAR, **kw), affine(rects, turn))
+
+
 class PairData:
     """Pairs held in memory as A images, masks and rectangle corners (crop pixels).
 
@@ -350,7 +363,7 @@ class PairData:
     def batch(self, index, rng: np.random.Generator, style: RectangleStyle, jitter: float, flip: bool,
               mask_channel: bool, alternatives: int = 0, rotate: bool = False, regions: bool = False,
               depth_channel: bool = False, prior_channel: bool = False, zoom: float = 0.0,
-              colour: float = 0.0) -> dict:
+              colour: float = 0.0, tilt: float = 0.0) -> dict:
         """Augmented pixels: jitter-crop, flip (and turn) A and the rectangles, then draw the targets.
 
         Each pair is enlarged by ``1 + jitter`` (times a further ``1 + U(0, zoom)``
@@ -358,7 +371,9 @@ class PairData:
         offset, so objects are shown larger than in the pair by that factor.
         With ``colour`` > 0, A's colours change too, before the targets are drawn on it
         (:func:`~.photometric.draw_colour_factors` of that strength); the mask, the depth
-        and the rectangles do not.
+        and the rectangles do not. With ``tilt`` > 0, each crop, its mask, depth and rectangles turn
+        together about the crop's centre by ``U(-tilt, tilt)`` degrees, after the flip (the table fills
+        the corners by reflection; the mask is empty there).
 
         Returns
         -------
@@ -376,8 +391,9 @@ class PairData:
         # No draw without zoom: runs trained before the option keep their augmentation exactly.
         extra = rng.uniform(0.0, zoom, len(index)) if zoom else np.zeros(len(index))
         loads = np.round(s * (1 + jitter) * (1 + extra)).astype(int).tolist()
+        turns = rng.uniform(-tilt, tilt, len(index)) if tilt else np.zeros(len(index))
         out = {"a": [], "targets": [], "regions": []}
-        for i, load in zip(index, loads):
+        for i, load, turn in zip(index, loads, turns):
             a, m, d = self.A[i], self.mask[i], self.depth[i]
             # The pair's rectangle first, then the alternatives: one stack, moved together.
             rects = np.concatenate([self.corners[i : i + 1], self.positives[i][:alternatives]])
@@ -392,6 +408,8 @@ class PairData:
             if flip and rng.random() < 0.5:
                 a, m, d = a[:, ::-1], m[:, ::-1], d[:, ::-1]
                 rects = affine(rects, [[-1, 0, s], [0, 1, 0]])
+            if turn:
+                a, m, d, rects = _tilt(a, m, d, rects, float(turn))
             if rotate:
                 q = int(rng.integers(0, 4))
                 a, m, d = view_image(a, q), view_image(m[..., None], q)[..., 0], view_image(d[..., None], q)[..., 0]

@@ -633,7 +633,7 @@ def _augmented_batch(data: PairData, index, rng: np.random.Generator, style: Rec
     regions the loss alone needs are left out (the inputs are the same draw)."""
     return data.batch(index, rng, style, cfg.jitter, cfg.flip, cfg.mask_channel, cfg.best_of if targets else 0,
                       cfg.rotate, regions=targets and cfg.head == "region", depth_channel=cfg.depth_channel,
-                      prior_channel=cfg.prior_channel, zoom=cfg.zoom, colour=cfg.colour)
+                      prior_channel=cfg.prior_channel, zoom=cfg.zoom, colour=cfg.colour, tilt=cfg.tilt)
 
 
 #: Third entry of the seed of the batches :func:`recompute_batchnorm` draws: no training rank uses it, so they are
