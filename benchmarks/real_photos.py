@@ -353,7 +353,7 @@ RECIPES = {
        f"top shallow": _on_depth_masks(_no_validation(k, rotate=True, annotate=_BUNDLED_AS_SHIPPED))
        for k in range(12)},
     # ... and turned by up to 15 degrees either way (train --tilt 15): new poses of the training objects that keep the
-    # camera's up, which the quarter turns lose.
+    # camera's up, which the quarter turns lose. Seeds 0-5: 11 images of 360 behind; the rest not trained (docs).
     **{f"region sizes-as-drawn 1000 steps no validation tilt 15 seed{k} scales 0.8,1 support 1 top span seat depth "
        f"mask top shallow": _on_depth_masks(_no_validation(k, tilt=15.0, annotate=_BUNDLED_AS_SHIPPED))
        for k in range(12)},
