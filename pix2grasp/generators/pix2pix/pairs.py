@@ -388,7 +388,7 @@ class PairData:
         """
         s = self.size
         k = max(alternatives, 1)
-        # No draw without zoom: runs trained before the option keep their augmentation exactly.
+        # No draw without zoom or tilt: runs trained before each option keep their augmentation exactly.
         extra = rng.uniform(0.0, zoom, len(index)) if zoom else np.zeros(len(index))
         loads = np.round(s * (1 + jitter) * (1 + extra)).astype(int).tolist()
         turns = rng.uniform(-tilt, tilt, len(index)) if tilt else np.zeros(len(index))
