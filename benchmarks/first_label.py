@@ -63,7 +63,10 @@ def read_fold(out: Path, row: str, fold: str) -> dict:
     from pix2grasp.datasets.tables import read_table
 
     _, held, work = fold_dirs(out, row, fold)
-    table = read_table(work / "annotate_alone" / "annotations.parquet")
+    labels = work / "annotate_alone" / "annotations.parquet"
+    if not labels.is_file():
+        raise SystemExit(f"{labels} is missing: run benchmarks/real_photos.py --out {out} --recipes {row!r} first")
+    table = read_table(labels)
     keep = (np.array(table.column("status").to_pylist()) == "ok") & (
         np.array(table.column("source").to_pylist()) == "pix2pix")
     table = table.filter(pa.array(keep))
