@@ -7,7 +7,7 @@ scored on those files against the folds' Cornell positives (Pix2Pix alone, the r
 
 * ``sizes`` - the first label's opening ``w`` and jaw ``h`` scaled by ``a`` and ``b`` about its centre;
 * ``support`` - the five reordered by ``logit(rank score) + w log(votes)``
-  (:func:`pix2grasp.datasets.ranking.rank_order`, annotate's ``--support-weight``) for each ``w`` of a grid;
+  (:func:`pix2grasp.datasets.ranking.rank_key`, annotate's ``--support-weight``) for each ``w`` of a grid;
 * ``stacked`` - a logistic fit, on the other folds' labels right and wrong, of the columns the annotations
   store (the ranker's log-odds, the votes, the extraction score, the seat, the route, the shape); its best first.
   The other folds' labels were drawn by runs that trained on the scored fold's images, so this estimate favours
@@ -40,6 +40,8 @@ from real_photos import BUNDLED_SEEDS, fold_dirs
 FOLDS = ("0", "1", "2")
 SIZE_FACTORS = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2)
 SUPPORT_WEIGHTS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0)
+#: The stacked fit's L2 penalty on its standardised weights (:func:`~pix2grasp.datasets.ranking.fit_logistic`).
+STACKED_L2 = 5e-3
 #: The bundled recipe as it ships (the top span), seeds 0-11: the default rows.
 BUNDLED_ROWS = tuple(name for name in BUNDLED_SEEDS if " top span " in name)
 
@@ -111,9 +113,10 @@ def size_counts(fold: dict) -> np.ndarray:
 
 def support_counts(fold: dict) -> np.ndarray:
     """Images right with the labels ordered by each of :data:`SUPPORT_WEIGHTS`, shape (len(SUPPORT_WEIGHTS),)."""
-    p = np.clip(np.nan_to_num(fold["rank_score"].astype(np.float64), nan=0.5), 1e-12, 1 - 1e-12)
-    votes = np.log(np.maximum(fold["support"].astype(np.float64), 1))
-    return np.array([fold["right"][first_of(fold["image"], np.log(p / (1 - p)) + w * votes)].sum()
+    from pix2grasp.datasets.ranking import rank_key
+
+    chance = fold["rank_score"].astype(np.float64)
+    return np.array([fold["right"][first_of(fold["image"], rank_key(chance, fold["support"], w))].sum()
                      for w in SUPPORT_WEIGHTS])
 
 
@@ -131,22 +134,6 @@ def stacking_features(fold: dict) -> np.ndarray:
                             fold["seat_shift"] / w, fold["translated"], np.log(h / w), np.log(w / median_w[image])])
 
 
-def fit_logistic(x: np.ndarray, y: np.ndarray, l2: float = 1e-2, iterations: int = 50):
-    """Newton's method on the L2-penalised log loss of standardised ``x`` (N, F); returns the scoring function."""
-    mean, scale = x.mean(axis=0), x.std(axis=0) + 1e-9
-
-    def design(a):
-        return np.column_stack([(a - mean) / scale, np.ones(len(a))])
-
-    z, weights = design(x), np.zeros(x.shape[1] + 1)
-    penalty = np.diag(np.r_[np.full(x.shape[1], l2 * len(x)), 0.0])
-    for _ in range(iterations):
-        q = 1.0 / (1.0 + np.exp(-z @ weights))
-        hessian = z.T @ (z * (q * (1 - q))[:, None]) + penalty
-        weights -= np.linalg.solve(hessian, z.T @ (q - y) + penalty @ weights)
-    return lambda a: design(a) @ weights
-
-
 def nested(counts: dict, nearest: np.ndarray) -> tuple[list[int], list[int]]:
     """Each fold's setting chosen on the other folds' summed ``counts`` (fold -> (settings,)), ties to the smallest
     ``nearest``; returns the chosen indices and that fold's images right with it."""
@@ -156,6 +143,8 @@ def nested(counts: dict, nearest: np.ndarray) -> tuple[list[int], list[int]]:
 
 def report(out: Path, rows: list[str]) -> None:
     """Print each variant's pooled counts, its choice for each fold on the others and the nested total."""
+    from pix2grasp.datasets.ranking import fit_logistic
+
     folds = {(row, k): read_fold(out, row, k) for row in rows for k in FOLDS}
     now = {k: sum(int(folds[(r, k)]["right"][folds[(r, k)]["rect_index"] == 0].sum()) for r in rows) for k in FOLDS}
     images = sum(int(f["image"].max()) + 1 for f in folds.values())
@@ -175,8 +164,11 @@ def report(out: Path, rows: list[str]) -> None:
     stacked = {}
     for k in FOLDS:
         train = [folds[(r, j)] for r in rows for j in FOLDS if j != k]
-        score = fit_logistic(np.concatenate([stacking_features(f) for f in train]),
-                             np.concatenate([f["right"] for f in train]).astype(np.float64))
+        mean, scale, w = fit_logistic(np.concatenate([stacking_features(f) for f in train]),
+                                      np.concatenate([f["right"] for f in train]), l2=STACKED_L2)
+
+        def score(x):  # the stacked fit's log-odds
+            return (x - mean) / scale @ w[:-1] + w[-1]
         stacked[k] = sum(int(f["right"][first_of(f["image"], score(stacking_features(f)))].sum())
                          for f in (folds[(r, k)] for r in rows))
     print(f"stacked, fitted on the other folds' labels: {sum(stacked.values())} "

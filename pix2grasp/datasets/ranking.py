@@ -44,8 +44,8 @@ from .geometry import H, THETA, W, X, Y, angle_difference, corners_to_params, pa
 from .metric import match_rectangles
 from .objects import object_shape
 
-__all__ = ["GraspRanker", "rectangle_features", "sample_candidates", "fit_ranker", "rank_order", "FEATURES",
-           "SUPPORT_WEIGHT"]
+__all__ = ["GraspRanker", "rectangle_features", "sample_candidates", "fit_ranker", "fit_logistic", "rank_key",
+           "rank_order", "FEATURES", "SUPPORT_WEIGHT"]
 
 #: Names of the columns of :func:`rectangle_features`.
 FEATURES = (
@@ -258,7 +258,39 @@ def fit_ranker(masks, positives, *, samples: int = 300, l2: float = 1e-3, seed: 
         images += 1
     if not images:
         raise ValueError("no image with a mask and a positive rectangle to fit the ranker on")
-    x, y = np.concatenate(features), np.concatenate(labels)
+    mean, scale, w = fit_logistic(np.concatenate(features), np.concatenate(labels), l2=l2, iterations=iterations)
+    return GraspRanker(tuple(mean.tolist()), tuple(scale.tolist()), tuple(w[:-1].tolist()), float(w[-1]), images)
+
+
+def fit_logistic(x, y, *, l2: float = 1e-3, iterations: int = 50):
+    """A logistic regression on standardised features, by Newton's method on the L2-penalised mean log loss.
+
+    Parameters
+    ----------
+    x : array_like, shape (N, F), float
+        Features; each column is standardised by its mean and standard deviation.
+    y : array_like, shape (N,), float
+        Labels, 0 or 1.
+    l2 : float
+        Penalty ``l2 * |w|^2`` on the standardised weights (not the bias).
+    iterations : int
+        Newton steps at most (it stops once a step moves no weight by 1e-8).
+
+    Returns
+    -------
+    mean, scale : ndarray, shape (F,)
+        The standardisation: ``z = (x - mean) / scale``.
+    weights : ndarray, shape (F + 1,)
+        The standardised features' weights, then the bias: the log-odds are
+        ``z @ weights[:-1] + weights[-1]``.
+
+    Examples
+    --------
+    >>> mean, scale, w = fit_logistic([[0.0], [1.0], [2.0], [3.0]], [0, 0, 1, 1])
+    >>> bool(w[0] > 0)  # larger x, likelier 1
+    True
+    """
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
     mean, scale = x.mean(axis=0), x.std(axis=0) + 1e-6
     z = np.column_stack([(x - mean) / scale, np.ones(len(x))])
     penalty = np.diag(np.r_[np.full(x.shape[1], 2 * l2), 0.0])
@@ -271,7 +303,34 @@ def fit_ranker(masks, positives, *, samples: int = 300, l2: float = 1e-3, seed: 
         w -= step
         if np.abs(step).max() < 1e-8:
             break
-    return GraspRanker(tuple(mean.tolist()), tuple(scale.tolist()), tuple(w[:-1].tolist()), float(w[-1]), images)
+    return mean, scale, w
+
+
+def rank_key(chance, support, support_weight: float = SUPPORT_WEIGHT) -> np.ndarray:
+    """The key Pix2Pix's labels are ordered by, larger first: ``logit(chance) + support_weight * log(support)``.
+
+    Parameters
+    ----------
+    chance : array_like, shape (N,), float
+        The ranker's probability that each label is right; NaN (no object mask) gives ``-inf``: last.
+    support : array_like, shape (N,), int
+        How many generated candidates agreed on each label (below 1 counts as 1).
+    support_weight : float
+
+    Returns
+    -------
+    key : ndarray, shape (N,), float64
+
+    Examples
+    --------
+    >>> rank_key([0.9, 0.8, np.nan], [1, 12, 3]).round(2).tolist()  # log 9, log 4 + log 12
+    [2.2, 3.87, -inf]
+    """
+    chance = np.asarray(chance, dtype=np.float64)
+    p = np.clip(np.nan_to_num(chance, nan=0.5), 1e-12, 1 - 1e-12)
+    key = np.log(p) - np.log1p(-p) + support_weight * np.log(np.maximum(np.asarray(support, dtype=np.float64), 1))
+    key[np.isnan(chance)] = -np.inf
+    return key
 
 
 def rank_order(chance, support, generated, support_weight: float = SUPPORT_WEIGHT) -> np.ndarray:
@@ -316,9 +375,7 @@ def rank_order(chance, support, generated, support_weight: float = SUPPORT_WEIGH
     """
     chance = np.asarray(chance, dtype=np.float64)
     generated = np.asarray(generated, dtype=bool)
-    p = np.clip(np.nan_to_num(chance, nan=0.5), 1e-12, 1 - 1e-12)
-    key = np.log(p) - np.log1p(-p) + support_weight * np.log(np.maximum(np.asarray(support, dtype=np.float64), 1))
-    key[np.isnan(chance)] = -np.inf
+    key = rank_key(chance, support, support_weight)
     order = [int(i) for i in np.flatnonzero(generated)[np.argsort(-key[generated], kind="stable")]]
     rated = np.nan_to_num(chance, nan=-1.0)
     for b in np.flatnonzero(~generated):  # each baseline label before the first it beats
