@@ -140,12 +140,12 @@ _BUNDLED_SPANS = (("", {}), (" span limit", dict(span_limit=True)), (" top span"
 #: statistics the moving averages), seeds 0 to 11, with each of :data:`_BUNDLED_SPANS`. Each seed's weights are those of
 #: the one-generator defaults' row of that seed (bn_batches changes only the statistics saved beside them): which
 #: statistics and which span limit should `make model` ship? The top span, since 2026-12-24.
+_BUNDLED_OPTIONS = {span: {**_BUNDLED_ANNOTATE, **_TOP_SHALLOW, **limit} for span, limit in _BUNDLED_SPANS}
 BUNDLED_SEEDS = {f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1{span} seat depth mask "
-                 f"top shallow": _on_depth_masks(_no_validation(
-                     k, annotate={**_BUNDLED_ANNOTATE, **_TOP_SHALLOW, **limit}))
-                 for k in range(12) for span, limit in _BUNDLED_SPANS}
+                 f"top shallow": _on_depth_masks(_no_validation(k, annotate=options))
+                 for k in range(12) for span, options in _BUNDLED_OPTIONS.items()}
 #: annotate's options as the bundled model meets them since 2026-12-24 (the top span).
-_BUNDLED_AS_SHIPPED = {**_BUNDLED_ANNOTATE, **_TOP_SHALLOW, **dict(_BUNDLED_SPANS)[" top span"]}
+_BUNDLED_AS_SHIPPED = _BUNDLED_OPTIONS[" top span"]
 
 #: The README's recipe (``pairs``', ``train``'s and ``annotate``'s defaults since 2026-12-22: depth masks, the top, the
 #: dent limit), one row per seed set: its six draws. It won on the fresh seeds under a rule written before they were
