@@ -208,6 +208,12 @@ def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(
     across_top = first(**narrow, top_span=True)
     assert across_top.route == "translate" and across_top.params[:2] == pytest.approx([160.5, 106.5], abs=1.5)
     assert first(max_opening=20.0, top_span=True).route == "keep"  # no depth, no top: the whole mask is judged
+    # A top known beside the mask (what validation crops carry) stands in for the one depth gives, and only for it.
+    known = dict(mask=mask, top=object_top(mask, height))
+    assert first(**known, translate_to="top").params[:2] == pytest.approx(on_top.params[:2], abs=0.5)
+    assert first(**known).params[:2] == pytest.approx(centroid(mask), abs=1.5)  # the centroid asked for
+    assert first(**known, translate_to="top", max_opening=20.0, top_span=True).route == "translate"
+    assert first(**known, max_opening=20.0, top_span=True).route == "keep"
     # annotate reads the depth it needs even for a model that takes none, and names a bad target.
     model = Pix2PixModel(tiny_model, device="cpu")
     image = sorted((tiny_scenes / "01").glob("*r.png"))[0]
@@ -348,6 +354,36 @@ def test_validation_scores_a_known_case_exactly(tiny_pairs):
     assert tiny["fixed"]["accuracy"] == 0.0 < tiny["none"]["accuracy"]
     # Validation's pipeline accuracy is label_image's: the same labels, scored the same way.
     assert 0.0 <= right["baseline_accuracy"] <= 1.0 and right["accuracy"] >= wrong["accuracy"]
+
+
+def test_validation_routes_as_annotate_does_with_the_top_the_pairs_carry(tiny_pairs, monkeypatch):
+    from pix2grasp.annotator import scoring
+    from pix2grasp.annotator.routing import MAX_CONCAVITY
+    from pix2grasp.generators.pix2pix.pairs import PairData
+
+    val = PairData(tiny_pairs, "val")
+    assert val.has_top.all()  # every tiny scene has depth and a box standing on its table
+    for i in range(len(val)):  # each top lies on its object's mask, and is a part of it
+        top, mask = val.top[i] > 127, val.mask[i] > 127
+        assert 0 < top.sum() < mask.sum() and (top & ~mask).sum() <= 0.05 * top.sum()
+    seen = []
+    real_label_image = scoring.label_image
+
+    def spy(image, candidates, style, crop, **kw):
+        seen.append(kw)
+        return real_label_image(image, candidates, style, crop, **kw)
+
+    monkeypatch.setattr(scoring, "label_image", spy)
+    cfg = replace(TrainConfig().with_pairs(val.meta, 10.0, 20.0), translate_to="top", top_span=True)
+    index = np.arange(len(val))
+    drawn = np.stack([draw_rectangles(val.A[i], val.corners[i][None], RectangleStyle.from_dict(cfg.style))
+                      for i in index])
+    scoring.grasp_scores(drawn, val, index, cfg)
+    assert len(seen) == 2 * len(val)  # the generator's labels and the baseline's, image by image
+    for i, kw in zip(np.repeat(index, 2), seen):
+        assert np.array_equal(kw["top"], val.top[i] > 127) and np.array_equal(kw["mask"], val.mask[i] > 127)
+        assert kw["translate_to"] == "top" and kw["top_span"]
+        assert kw["max_concavity"] == pytest.approx(MAX_CONCAVITY * val.size / val.rows[i]["crop_size"])
 
 
 def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp_path):

@@ -259,7 +259,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
                 ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT,
                 max_opening: float | None = None, seat: bool = True, depth=None, depth_mask: bool = False,
                 translate_to: str = "centroid", top_span: bool = False,
-                max_concavity: float | None = None) -> list[Label]:
+                max_concavity: float | None = None, top=None) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
@@ -318,8 +318,12 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     max_concavity : float, optional
         Px of ``image``: ``auto`` counts an object below the solidity limit
         whose deepest dent is no deeper as solid (:func:`~.routing.route`'s
-        ``max_concavity``). None or 0: solidity alone (here the default, as
-        validation in training routes; :func:`annotate`'s is 6 px).
+        ``max_concavity``). None or 0: solidity alone (here the default;
+        :func:`annotate`'s is 6 px).
+    top : ndarray, shape (H, W), bool, optional
+        The object's top when it is known with ``mask`` (validation crops
+        carry theirs, where depth showed one): with ``translate_to='top'``
+        it stands in for the top that ``depth`` would give.
 
     Returns
     -------
@@ -345,11 +349,12 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         raise ValueError(f"{len(frames)} crops for {len(candidates)} candidates: give one crop, or one per candidate")
     if translate_to not in TRANSLATE_TARGETS:
         raise ValueError(f"translate_to must be one of {', '.join(TRANSLATE_TARGETS)}, got {translate_to!r}")
-    to_top = translate_to == "top" and depth is not None
+    known_top = top is not None and mask is not None
+    to_top = translate_to == "top" and (depth is not None or known_top)
     # One foreground per image, from which each candidate's object is picked.
     foreground = find_foreground(image, depth if depth_mask or to_top else None, complete=depth_mask) \
-        if mask is None or to_top else None
-    height = foreground.height if to_top else None
+        if mask is None or (to_top and not known_top) else None
+    height = foreground.height if to_top and not known_top else None
     scale = 1.0 / (frames[0] if several else crop).factor
     h_img = median_h * scale if median_h else None
     w_img = median_w * scale if median_w else None
@@ -372,12 +377,16 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         for mean, support, score in vote(params, scores)[:pool]:
             obj = mask if mask is not None else pick_object(foreground, point=mean[:2])
             shape = object_shape(obj)
-            top_mask = object_top(obj, height) if height is not None else None
-            top = object_shape(top_mask) if top_mask is not None else None
-            kind, why = route(shape, max_width=max_width, span=top.minor_length if top_span and top else None,
+            if known_top and to_top:
+                top_mask = top
+            else:  # height is None unless the top is to be found from depth
+                top_mask = object_top(obj, height) if height is not None else None
+            top_shape = object_shape(top_mask) if top_mask is not None else None
+            kind, why = route(shape, max_width=max_width,
+                              span=top_shape.minor_length if top_span and top_shape else None,
                               max_concavity=max_concavity)
             do_translate = route_mode == "translate" or (route_mode == "auto" and kind == "regular")
-            target = (top or shape).centroid if shape is not None else None
+            target = (top_shape or shape).centroid if shape is not None else None
             p = translate_to_centroid(mean, target) if do_translate and target is not None else mean[None]
             p = refine(p, refine_mode, h_img, w_img if refine_mode == "fixed" else None, obj)[0]
             chance = float(ranker.score(p[None], obj, shape)[0]) if ranker is not None and shape is not None else np.nan

@@ -5,9 +5,11 @@ mapped back to the source image's pixels and scored with the rectangle
 metric against every ground-truth positive of that image:
 
 * ``accuracy`` - what ``annotate`` writes: the crops go through
-  :func:`~.annotate.label_image` (vote, route, move regular objects to the
-  centroid, refine as the model's ``refine`` says) with the crop's own object
-  mask, and its first label is scored: ``best.pt`` follows it;
+  :func:`~.annotate.label_image` with the crop's own object mask, routed as
+  ``annotate`` routes by default (the dent limit; the model's span limit and
+  where it moves a regular object: the centroid of its top where the pairs
+  hold one, else of its mask), refined as the model's ``refine`` says, and
+  the first label is scored: ``best.pt`` follows it;
 * ``accuracy_raw`` - the voted rectangle as drawn (a rejected extraction counts wrong);
 * ``accuracy_refined`` - its h and w set to the training medians, its
   position and angle the generator's own; with ``accuracy`` it separates
@@ -26,7 +28,7 @@ from ..datasets.drawing import RectangleStyle
 from ..datasets.geometry import params_to_corners
 from ..datasets.metric import evaluate_rectangles
 from .annotate import label_image
-from .routing import refine
+from .routing import MAX_CONCAVITY, refine
 
 __all__ = ["grasp_scores"]
 
@@ -72,7 +74,10 @@ def grasp_scores(fake: np.ndarray, val, index, cfg, filled: bool = True, ranker=
         # label_image in the crop's own frame, with the crop's mask: the annotator's path, at validation's cost.
         frame = SquareCrop(0, 0, val.size, val.size)
         common = dict(median_h=cfg.median_h, median_w=cfg.median_w, mask=val.mask[i] > 127, max_labels=1,
-                      refine_mode=cfg.refine, ranker=ranker, max_opening=cfg.opening_p95 or None)
+                      refine_mode=cfg.refine, ranker=ranker, max_opening=cfg.opening_p95 or None,
+                      translate_to=cfg.translate_to, top_span=cfg.top_span,
+                      top=val.top[i] > 127 if val.has_top[i] else None,
+                      max_concavity=MAX_CONCAVITY * crop.factor)  # annotate's limit is in the photo's pixels
         labels = [lab for lab in label_image(val.A[i], list(fake[k]), style, frame, filled=filled, **common) if lab.ok]
         if labels:
             voted = labels[0].voted[None]

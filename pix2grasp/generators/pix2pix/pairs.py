@@ -8,7 +8,10 @@ readable by the reference pytorch-CycleGAN-and-pix2pix code unchanged;
 box, ``OUT/masks/`` holds the object mask of every A and ``OUT/depth/`` the
 depth channel of every A whose image has depth
 (:func:`~pix2grasp.datasets.depth.depth_channel`); both are optional extra
-input channels. With ``depth_mask`` the object masks are completed by the
+input channels. ``OUT/tops/`` holds the object's top
+(:func:`~pix2grasp.datasets.objects.object_top`) in every A whose image
+has depth that shows one, so that validation moves a translated label
+where ``annotate`` would. With ``depth_mask`` the object masks are completed by the
 image's depth where it has one (:func:`~pix2grasp.datasets.objects.object_mask`),
 and the pairs' metadata says so, so that a model trained on them finds its
 masks alike at annotation.
@@ -226,6 +229,7 @@ def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_siz
     a = box.apply(image)
     mask = box.apply(whole.astype(np.uint8) * 255)
     depth = depth_channel(metres, box) if metres is not None else None
+    top_crop = box.apply(top.astype(np.uint8) * 255) if top is not None else None
     chosen = range(len(s.positives)) if targets == "all" else [nearest_to_centre(s.positives)]
     rows = []
     for k in chosen:
@@ -236,6 +240,8 @@ def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_siz
         write_rgb(out / "masks" / part / f"{name}.png", np.repeat(mask[..., None], 3, axis=2))
         if depth is not None:
             write_rgb(out / "depth" / part / f"{name}.png", np.repeat(depth[..., None], 3, axis=2))
+        if top_crop is not None:
+            write_rgb(out / "tops" / part / f"{name}.png", np.repeat(top_crop[..., None], 3, axis=2))
         p = corners_to_params(rect)[0]
         rows.append({
             "pair": f"{part}/{name}.png", "split": part, "image_id": s.image_id, "image": s.image,
@@ -343,12 +349,19 @@ class PairData:
         self.mask = np.zeros((n, size, size), np.uint8)
         # 128 is the depth channel's "no depth" (flat at the crop's mean).
         self.depth = np.full((n, size, size), 128, np.uint8)
+        # The object's top where depth showed one (pairs made before 2026-12-24 have none: validation then moves
+        # translated labels to the centroid, as it did).
+        self.top = np.zeros((n, size, size), np.uint8)
+        self.has_top = np.zeros(n, bool)
         for i, r in enumerate(rows):
             ab = read_rgb(self.root / r["pair"])
             self.A[i] = ab[:, :size]
             self.mask[i] = read_rgb(self.root / "masks" / r["pair"])[..., 0]
             if (self.root / "depth" / r["pair"]).is_file():
                 self.depth[i] = read_rgb(self.root / "depth" / r["pair"])[..., 0]
+            if (self.root / "tops" / r["pair"]).is_file():
+                self.top[i] = read_rgb(self.root / "tops" / r["pair"])[..., 0]
+                self.has_top[i] = True
         self.corners = np.array([r["corners"] for r in rows], dtype=np.float64).reshape(n, 4, 2)
         # Every positive of each pair's image, in crop pixels: the targets of the best-of loss.
         self.positives = []
