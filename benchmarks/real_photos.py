@@ -357,6 +357,16 @@ RECIPES = {
     **{f"region sizes-as-drawn 1000 steps no validation tilt 15 seed{k} scales 0.8,1 support 1 top span seat depth "
        f"mask top shallow": _on_depth_masks(_no_validation(k, tilt=15.0, annotate=_BUNDLED_AS_SHIPPED))
        for k in range(12)},
+    # The bundled recipe on twice the schedule (train --steps 2000, the rate decaying from step 1,000): the schedule
+    # curve was last measured with validation splits and colour masks, where 2,000 steps lost to 1,000.
+    **{f"region sizes-as-drawn 2000 steps no validation seed{k} scales 0.8,1 support 1 top span seat depth mask top "
+       f"shallow": _on_depth_masks(_no_validation(k, steps=2000, annotate=_BUNDLED_AS_SHIPPED))
+       for k in range(12)},
+    # ... and with a generator twice as wide (train --ngf 32; four times the weights, past the bundle's 10 MB): last
+    # measured with validation splits and colour masks.
+    **{f"region sizes-as-drawn ngf32 1000 steps no validation seed{k} scales 0.8,1 support 1 top span seat depth mask "
+       f"top shallow": _on_depth_masks(_no_validation(k, ngf=32, annotate=_BUNDLED_AS_SHIPPED))
+       for k in range(12)},
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
