@@ -152,6 +152,10 @@ _BUNDLED_AS_SHIPPED = _BUNDLED_OPTIONS[" top span"]
 #: scored; its four other sets are the ones it was put together on.
 README_SETS = _depth_mask_sets(" depth mask top shallow", annotate=_TOP_SHALLOW,
                                seed_sets=_SEED_SETS + _FRESH_SEED_SETS)
+#: The same six sets with half the region's edge weight (train --edge-weight 5), which gained the bundled recipe 16
+#: of 720 images over twelve seeds (2026-12-24).
+README_SETS_EDGE5 = _depth_mask_sets(" depth mask top shallow edge5", annotate=_TOP_SHALLOW,
+                                     seed_sets=_SEED_SETS + _FRESH_SEED_SETS, edge_weight=5.0)
 
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
@@ -367,6 +371,12 @@ RECIPES = {
     **{f"region sizes-as-drawn ngf32 1000 steps no validation seed{k} scales 0.8,1 support 1 top span seat depth mask "
        f"top shallow": _on_depth_masks(_no_validation(k, ngf=32, annotate=_BUNDLED_AS_SHIPPED))
        for k in range(12)},
+    # ... and with half the region's edge weight (train --edge-weight 5): the head paints where a rectangle is at
+    # least 1 in 7 likely, not 1 in 12, so its labels shrink toward the likeliest positive (edge weight 1, on the
+    # recipe of 2026-12-16, drew sides about a third as long, and lost).
+    **{f"region sizes-as-drawn edge5 1000 steps no validation seed{k} scales 0.8,1 support 1 top span seat depth mask "
+       f"top shallow": _on_depth_masks(_no_validation(k, edge_weight=5.0, annotate=_BUNDLED_AS_SHIPPED))
+       for k in range(12)},
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
@@ -423,6 +433,7 @@ RECIPES = {
     # ... and with depth masks and the top, with and without the span limit on the top: the depth-mask rows' runs.
     # The first is the README's recipe since 2026-12-22, on the fresh seeds too, where it trains those runs.
     **README_SETS,
+    **README_SETS_EDGE5,
     **_depth_mask_sets(" depth mask top span shallow",
                        annotate=dict(translate_to="top", top_span=True, max_concavity=SHALLOW)),
     # The README's recipe with the depth image as a further generator input (train --depth: Cornell's d.tiff per
