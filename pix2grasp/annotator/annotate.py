@@ -259,7 +259,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
                 ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT,
                 max_opening: float | None = None, seat: bool = True, depth=None, depth_mask: bool = False,
                 translate_to: str = "centroid", top_span: bool = False,
-                max_concavity: float | None = None, top=None) -> list[Label]:
+                max_concavity: float | None = None, top: np.ndarray | None = None) -> list[Label]:
     """Turn one image's generated crops into labels.
 
     Parameters
