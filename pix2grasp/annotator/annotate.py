@@ -349,12 +349,12 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         raise ValueError(f"{len(frames)} crops for {len(candidates)} candidates: give one crop, or one per candidate")
     if translate_to not in TRANSLATE_TARGETS:
         raise ValueError(f"translate_to must be one of {', '.join(TRANSLATE_TARGETS)}, got {translate_to!r}")
-    known_top = top is not None and mask is not None
-    to_top = translate_to == "top" and (depth is not None or known_top)
+    given_top = translate_to == "top" and top is not None and mask is not None
+    to_top = translate_to == "top" and depth is not None and not given_top  # the top found from depth
     # One foreground per image, from which each candidate's object is picked.
     foreground = find_foreground(image, depth if depth_mask or to_top else None, complete=depth_mask) \
-        if mask is None or (to_top and not known_top) else None
-    height = foreground.height if to_top and not known_top else None
+        if mask is None or to_top else None
+    height = foreground.height if to_top else None
     scale = 1.0 / (frames[0] if several else crop).factor
     h_img = median_h * scale if median_h else None
     w_img = median_w * scale if median_w else None
@@ -377,10 +377,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
         for mean, support, score in vote(params, scores)[:pool]:
             obj = mask if mask is not None else pick_object(foreground, point=mean[:2])
             shape = object_shape(obj)
-            if known_top and to_top:
-                top_mask = top
-            else:  # height is None unless the top is to be found from depth
-                top_mask = object_top(obj, height) if height is not None else None
+            top_mask = top if given_top else object_top(obj, height) if height is not None else None
             top_shape = object_shape(top_mask) if top_mask is not None else None
             kind, why = route(shape, max_width=max_width,
                               span=top_shape.minor_length if top_span and top_shape else None,
