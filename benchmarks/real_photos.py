@@ -147,6 +147,16 @@ BUNDLED_SEEDS = {f"region sizes-as-drawn 1000 steps no validation seed{k} scales
 #: annotate's options as the bundled model meets them since 2026-12-24 (the top span).
 _BUNDLED_AS_SHIPPED = _BUNDLED_OPTIONS[" top span"]
 
+
+def _bundled_variant(before: str, after: str = "", steps: int = 1000, **train) -> dict:
+    """The bundled recipe as shipped (the top span), seeds 0 to 11, with ``train``'s options changed: row names
+    ``region sizes-as-drawn {before}{steps} steps no validation {after}seed<k> ...``."""
+    return {f"region sizes-as-drawn {before}{steps} steps no validation {after}seed{k} scales 0.8,1 support 1 top span "
+            f"seat depth mask top shallow": _on_depth_masks(_no_validation(k, steps=steps, annotate=_BUNDLED_AS_SHIPPED,
+                                                                           **train))
+            for k in range(12)}
+
+
 #: The README's recipe (``pairs``', ``train``'s and ``annotate``'s defaults since 2026-12-22: depth masks, the top, the
 #: dent limit), one row per seed set: its six draws. It won on the fresh seeds under a rule written before they were
 #: scored; its four other sets are the ones it was put together on.
@@ -353,30 +363,20 @@ RECIPES = {
     # The bundled recipe trained on all eight turns and mirrors of its crops (train --rotate), the eight views annotate
     # votes over: does a generator that has seen every view draw each better, or does it lose the camera's up? It
     # loses it: seeds 0-2 were 20 images of 180 behind and the rest were not trained (docs, 2026-12-24).
-    **{f"region sizes-as-drawn 1000 steps no validation rotate seed{k} scales 0.8,1 support 1 top span seat depth mask "
-       f"top shallow": _on_depth_masks(_no_validation(k, rotate=True, annotate=_BUNDLED_AS_SHIPPED))
-       for k in range(12)},
+    **_bundled_variant("", "rotate ", rotate=True),
     # ... and turned by up to 15 degrees either way (train --tilt 15): new poses of the training objects that keep the
     # camera's up, which the quarter turns lose. Seeds 0-5: 11 images of 360 behind; the rest not trained (docs).
-    **{f"region sizes-as-drawn 1000 steps no validation tilt 15 seed{k} scales 0.8,1 support 1 top span seat depth "
-       f"mask top shallow": _on_depth_masks(_no_validation(k, tilt=15.0, annotate=_BUNDLED_AS_SHIPPED))
-       for k in range(12)},
+    **_bundled_variant("", "tilt 15 ", tilt=15.0),
     # The bundled recipe on twice the schedule (train --steps 2000, the rate decaying from step 1,000): the schedule
     # curve was last measured with validation splits and colour masks, where 2,000 steps lost to 1,000.
-    **{f"region sizes-as-drawn 2000 steps no validation seed{k} scales 0.8,1 support 1 top span seat depth mask top "
-       f"shallow": _on_depth_masks(_no_validation(k, steps=2000, annotate=_BUNDLED_AS_SHIPPED))
-       for k in range(12)},
+    **_bundled_variant("", steps=2000),
     # ... and with a generator twice as wide (train --ngf 32; four times the weights, past the bundle's 10 MB): last
     # measured with validation splits and colour masks.
-    **{f"region sizes-as-drawn ngf32 1000 steps no validation seed{k} scales 0.8,1 support 1 top span seat depth mask "
-       f"top shallow": _on_depth_masks(_no_validation(k, ngf=32, annotate=_BUNDLED_AS_SHIPPED))
-       for k in range(12)},
+    **_bundled_variant("ngf32 ", ngf=32),
     # ... and with half the region's edge weight (train --edge-weight 5): the head paints where a rectangle is at
     # least 1 in 7 likely, not 1 in 12, so its labels shrink toward the likeliest positive (edge weight 1, on the
     # recipe of 2026-12-16, drew sides about a third as long, and lost).
-    **{f"region sizes-as-drawn edge5 1000 steps no validation seed{k} scales 0.8,1 support 1 top span seat depth mask "
-       f"top shallow": _on_depth_masks(_no_validation(k, edge_weight=5.0, annotate=_BUNDLED_AS_SHIPPED))
-       for k in range(12)},
+    **_bundled_variant("edge5 ", edge_weight=5.0),
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
