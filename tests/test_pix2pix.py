@@ -157,6 +157,12 @@ def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
     m = pq.read_table(tmp_path / "a" / "metrics.parquet").to_pydict()
     assert m["step"] == [3, 6] and np.isfinite(m["val_l1"]).all()
     assert (np.array(m["val_l1_nearest"]) <= np.array(m["val_l1"]) + 1e-6).all()  # the pair's own is one candidate
+    # A run resumed under another recipe is refused, naming what changed: it would otherwise continue (or, finished,
+    # return) weights of the old one. A longer schedule continues it.
+    with pytest.raises(InputError, match="edge_weight 0.0 -> 5.0"):
+        train(tiny_pairs, tmp_path / "b", _cfg(edge_weight=5.0), device="cpu", progress=False, resume=True)
+    longer = train(tiny_pairs, tmp_path / "b", _cfg(steps=9), device="cpu", progress=False, resume=True)
+    assert longer["step"] == 9
     from PIL import Image
 
     sheet = Image.open(tmp_path / "a" / "samples" / "step_0000006.png")

@@ -465,6 +465,41 @@ def _train_step(m: _Models, batch: dict, cfg: TrainConfig, dev: torch.device, st
     return {"loss_d": loss_d.item(), "loss_g_gan": loss_gan.item(), "loss_l1": loss_l1.item()}
 
 
+#: What a resumed run may change: a longer schedule, or checkpoints at other steps.
+_RESUMABLE_CHANGES = ("steps", "save_every")
+
+
+def _recipe_changes(saved: dict, cfg: TrainConfig) -> list[str]:
+    """The options in which ``cfg`` differs from a checkpoint's ``saved`` config, as ``'name saved -> new'``.
+
+    An option the checkpoint predates counts at its default, the value runs trained with before it existed.
+
+    Parameters
+    ----------
+    saved : dict
+        A checkpoint's ``config``.
+    cfg : TrainConfig
+        The config a run is to continue with (its pairs' fields filled in).
+
+    Returns
+    -------
+    changes : list of str
+        Empty when the run can continue as it was trained; ``steps`` and ``save_every`` may always change.
+
+    Examples
+    --------
+    >>> from dataclasses import asdict, replace
+    >>> cfg = TrainConfig()
+    >>> _recipe_changes(asdict(replace(cfg, steps=10)), cfg)
+    []
+    >>> _recipe_changes(asdict(cfg), replace(cfg, edge_weight=5.0))
+    ['edge_weight 10.0 -> 5.0']
+    """
+    defaults = asdict(TrainConfig())
+    return [f"{key} {saved.get(key, defaults.get(key))!r} -> {new!r}" for key, new in asdict(cfg).items()
+            if key not in _RESUMABLE_CHANGES and saved.get(key, defaults.get(key)) != new]
+
+
 class _Checkpointer:
     """A run folder's checkpoints: ``config.json``, ``latest.pt``, ``best.pt`` and one per save.
 
@@ -482,6 +517,11 @@ class _Checkpointer:
         if not (self.run / "latest.pt").is_file():
             return 0
         state = load_checkpoint(self.run / "latest.pt", map_location=dev)
+        changed = _recipe_changes(state["config"], self.cfg)
+        if changed:
+            # Continuing would give weights of neither recipe, and a finished run would return its old weights.
+            raise InputError(self.run / "latest.pt", "trained with another recipe (" + ", ".join(changed)
+                             + "): resume it with its own options, or train into a new run folder")
         m.load(state)
         torch.set_rng_state(state["torch_rng"])
         self.best = state.get("best")
