@@ -157,6 +157,13 @@ def _bundled_variant(before: str, after: str = "", steps: int = 1000, **train) -
             for k in range(12)}
 
 
+#: The bundled recipe with half the region's edge weight (train --edge-weight 5), seeds 0 to 11: `make model`'s since
+#: 2026-12-24, when it gained 16 of 720 images alone over the twelve seeds at edge 10.
+BUNDLED_EDGE5 = _bundled_variant("edge5 ", edge_weight=5.0)
+#: ... and with edge weight 3 (the head paints where a rectangle is at least 1 in 5 likely), the next point of the curve
+#: down (edge 1 lost on the recipe of 2026-12-16).
+BUNDLED_EDGE3 = _bundled_variant("edge3 ", edge_weight=3.0)
+
 #: The README's recipe (``pairs``', ``train``'s and ``annotate``'s defaults since 2026-12-22: depth masks, the top, the
 #: dent limit), one row per seed set: its six draws. It won on the fresh seeds under a rule written before they were
 #: scored; its four other sets are the ones it was put together on.
@@ -376,7 +383,8 @@ RECIPES = {
     # ... and with half the region's edge weight (train --edge-weight 5): the head paints where a rectangle is at
     # least 1 in 7 likely, not 1 in 12, so its labels shrink toward the likeliest positive (edge weight 1, on the
     # recipe of 2026-12-16, drew sides about a third as long, and lost).
-    **_bundled_variant("edge5 ", edge_weight=5.0),
+    **BUNDLED_EDGE5,
+    **BUNDLED_EDGE3,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
@@ -447,6 +455,9 @@ RECIPES = {
     # Their runs, annotated again.
     **{f"{name} photos without depth": _without_depth(recipe) for name, recipe in README_SETS.items()},
     **{f"{name} photos without depth": _without_depth(recipe) for name, recipe in BUNDLED_SEEDS.items()},
+    # ... and both with half the region's edge weight, their runs annotated again.
+    **{f"{name} photos without depth": _without_depth(recipe)
+       for name, recipe in {**README_SETS_EDGE5, **BUNDLED_EDGE5}.items()},
     # One generator, seeds 0 to 11, on photos without depth: trained on depth masks (the README's recipe since
     # 2026-12-22, as the bundled model is) or on colour masks (before; a colour model never needs depth), both labelled
     # with annotate's defaults of today. Which one-generator recipe should a bundled model that meets RGB photos have?
