@@ -164,13 +164,13 @@ BUNDLED_EDGE5 = _bundled_variant("edge5 ", edge_weight=5.0)
 #: down (edge 1 lost on the recipe of 2026-12-16).
 BUNDLED_EDGE3 = _bundled_variant("edge3 ", edge_weight=3.0)
 
-#: The README's recipe (``pairs``', ``train``'s and ``annotate``'s defaults since 2026-12-22: depth masks, the top, the
-#: dent limit), one row per seed set: its six draws. It won on the fresh seeds under a rule written before they were
-#: scored; its four other sets are the ones it was put together on.
+#: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
+#: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
+#: a rule written before they were scored; its four other sets are the ones it was put together on.
 README_SETS = _depth_mask_sets(" depth mask top shallow", annotate=_TOP_SHALLOW,
                                seed_sets=_SEED_SETS + _FRESH_SEED_SETS)
-#: The same six sets with half the region's edge weight (train --edge-weight 5), which gained the bundled recipe 16
-#: of 720 images over twelve seeds (2026-12-24).
+#: The same six sets with half the region's edge weight (train --edge-weight 5): the README's recipe, train's
+#: defaults, since 2026-12-24, when it gained 11 of 360 images alone over these sets (the bundled recipe 16 of 720).
 README_SETS_EDGE5 = _depth_mask_sets(" depth mask top shallow edge5", annotate=_TOP_SHALLOW,
                                      seed_sets=_SEED_SETS + _FRESH_SEED_SETS, edge_weight=5.0)
 
@@ -480,7 +480,10 @@ _LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_ba
                   "depth_mask": False, "translate_to": "top", "top_span": False, "tilt": 0.0}
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps, BatchNorm's
 #: moving-average statistics (as every row before the ``batchnorm`` ones was trained).
-BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1, bn_batches=0)
+#: The rows' training options over TrainConfig's: train's defaults when the benchmark began, so a row keeps its meaning
+#: (and its runs) when a default changes. Edge weight 10 was the default until 2026-12-24.
+BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1, bn_batches=0,
+              edge_weight=10.0)
 
 
 def read_objects(path=OBJECTS) -> list[dict]:
@@ -925,9 +928,9 @@ def main():
                          "new draw would clear the baseline + 15 points on each fold and on all (no training).")
     args = ap.parse_args()
     if args.reach:
-        print_reach(args.out / "results.jsonl", args.recipes or list(README_SETS), read_objects())
+        print_reach(args.out / "results.jsonl", args.recipes or list(README_SETS_EDGE5), read_objects())
         return
-    args.recipes = args.recipes or [next(iter(README_SETS))]
+    args.recipes = args.recipes or [next(iter(README_SETS_EDGE5))]
     import torch
 
     torch.set_num_threads(2)

@@ -81,9 +81,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     # One generator: three would pass 10 MB. BatchNorm's moving-average statistics: recomputing them (train's default
     # since 2026-12-20) is level for this recipe over twelve seeds of the real-photo benchmark (84.5 against 84.8 %
     # alone, ahead on 5 of the 12), where it gained ensembles 3 points.
-    # Half the region's edge weight: over twelve seeds of this recipe on the real-photo benchmark, 640 against 624 of
-    # 720 images right alone with edge 10 (every fold up; the baseline ranked in 648 against 621), 2026-12-24.
-    cfg = TrainConfig(seed=seed, members=1, bn_batches=0, top_span=True, edge_weight=5.0)
+    cfg = TrainConfig(seed=seed, members=1, bn_batches=0, top_span=True)
     tuned, runs = replace(cfg, steps=r["steps"]), []
     data = f"{len(list_images(real))} real Cornell images ({Path(real).resolve().name}), every one learned from"
     if r["pretrain_steps"]:

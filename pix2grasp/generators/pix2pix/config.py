@@ -97,7 +97,8 @@ class TrainConfig:
     prior_channel: bool = _opt(False, "Feed the baseline's grasp (centroid, across the minor axis, from the object "
                                       "mask) as a further input channel, drawn as a line; the generator learns where "
                                       "to depart from it.")
-    edge_weight: float = _opt(10.0, "Extra L1 weight on the rectangle's pixels.")
+    edge_weight: float = _opt(5.0, "Extra L1 weight w on the rectangle's pixels (region head: a pixel is painted "
+                                   "where it lies in a rectangle with probability at least 1 / (2 + w)).")
     moment_weight: float = _opt(0.0, "Region head: weight of an L1 between the painted region's moments (centre, "
                                      "spread, orientation) and the target's, in the best-of loss. 0: off.")
     best_of: int = _opt(6, "L1 against the nearest of up to K positives of the image (0: the pair's own only).")

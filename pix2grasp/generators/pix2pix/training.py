@@ -492,8 +492,8 @@ def _recipe_changes(saved: dict, cfg: TrainConfig) -> list[str]:
     >>> cfg = TrainConfig()
     >>> _recipe_changes(asdict(replace(cfg, steps=10)), cfg)
     []
-    >>> _recipe_changes(asdict(cfg), replace(cfg, edge_weight=5.0))
-    ['edge_weight 10.0 -> 5.0']
+    >>> _recipe_changes(asdict(cfg), replace(cfg, edge_weight=3.0))
+    ['edge_weight 5.0 -> 3.0']
     """
     defaults = asdict(TrainConfig())
     return [f"{key} {saved.get(key, defaults.get(key))!r} -> {new!r}" for key, new in asdict(cfg).items()
