@@ -455,6 +455,11 @@ RECIPES = {
     # Their runs, annotated again.
     **{f"{name} photos without depth": _without_depth(recipe) for name, recipe in README_SETS.items()},
     **{f"{name} photos without depth": _without_depth(recipe) for name, recipe in BUNDLED_SEEDS.items()},
+    # The README's recipe's members at edge 5 and at edge 10 voting together (six generators), on the three sets whose
+    # edge-10 runs are cached: does a vote across edge weights keep what each gets right? Information only (2026-12-24:
+    # asked after seeing two images each edge weight gets wrong on every set).
+    **{f"{name} + edge10 members": {**recipe, "members": [{}, {"edge_weight": 10.0}]}
+       for name, recipe in list(README_SETS_EDGE5.items())[:3]},
     # ... and both with half the region's edge weight, their runs annotated again.
     **{f"{name} photos without depth": _without_depth(recipe)
        for name, recipe in {**README_SETS_EDGE5, **BUNDLED_EDGE5}.items()},
