@@ -163,6 +163,8 @@ BUNDLED_EDGE5 = _bundled_variant("edge5 ", edge_weight=5.0)
 #: ... and with edge weight 3 (the head paints where a rectangle is at least 1 in 5 likely), the next point of the curve
 #: down (edge 1 lost on the recipe of 2026-12-16).
 BUNDLED_EDGE3 = _bundled_variant("edge3 ", edge_weight=3.0)
+#: ... and with edge weight 7 (1 in 9), the one point left between 5 and 10.
+BUNDLED_EDGE7 = _bundled_variant("edge7 ", edge_weight=7.0)
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -385,6 +387,7 @@ RECIPES = {
     # recipe of 2026-12-16, drew sides about a third as long, and lost).
     **BUNDLED_EDGE5,
     **BUNDLED_EDGE3,
+    **BUNDLED_EDGE7,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
