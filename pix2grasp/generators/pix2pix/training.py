@@ -472,7 +472,8 @@ _RESUMABLE_CHANGES = ("steps", "save_every")
 def _recipe_changes(saved: dict, cfg: TrainConfig) -> list[str]:
     """The options in which ``cfg`` differs from a checkpoint's ``saved`` config, as ``'name saved -> new'``.
 
-    An option the checkpoint predates counts at its default, the value runs trained with before it existed.
+    An option the checkpoint predates counts at its default, the value runs trained with before it existed
+    (:meth:`TrainConfig.from_dict`, as a checkpoint is read).
 
     Parameters
     ----------
@@ -495,9 +496,9 @@ def _recipe_changes(saved: dict, cfg: TrainConfig) -> list[str]:
     >>> _recipe_changes(asdict(cfg), replace(cfg, edge_weight=3.0))
     ['edge_weight 5.0 -> 3.0']
     """
-    defaults = asdict(TrainConfig())
-    return [f"{key} {saved.get(key, defaults.get(key))!r} -> {new!r}" for key, new in asdict(cfg).items()
-            if key not in _RESUMABLE_CHANGES and saved.get(key, defaults.get(key)) != new]
+    before = asdict(TrainConfig.from_dict(saved))
+    return [f"{key} {before[key]!r} -> {new!r}" for key, new in asdict(cfg).items()
+            if key not in _RESUMABLE_CHANGES and before[key] != new]
 
 
 class _Checkpointer:
