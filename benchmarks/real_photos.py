@@ -165,6 +165,11 @@ BUNDLED_EDGE5 = _bundled_variant("edge5 ", edge_weight=5.0)
 BUNDLED_EDGE3 = _bundled_variant("edge3 ", edge_weight=3.0)
 #: ... and with edge weight 7 (1 in 9), the one point left between 5 and 10.
 BUNDLED_EDGE7 = _bundled_variant("edge7 ", edge_weight=7.0)
+#: The bundled recipe with the L1 term's weight of the paper (100: the GAN term ten times heavier) and with 3000 (a
+#: third as heavy) around train's 1000, which was chosen on synthetic scenes with the layer head. On 2026-12-24 100
+#: lost (stopped after seeds 0-3) and 3000 passed seeds 0-5 (325 against 321 of 360), then came level over twelve.
+BUNDLED_L1 = {**_bundled_variant("edge5 l1 100 ", edge_weight=5.0, lambda_l1=100.0),
+              **_bundled_variant("edge5 l1 3000 ", edge_weight=5.0, lambda_l1=3000.0)}
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -388,6 +393,7 @@ RECIPES = {
     **BUNDLED_EDGE5,
     **BUNDLED_EDGE3,
     **BUNDLED_EDGE7,
+    **BUNDLED_L1,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
