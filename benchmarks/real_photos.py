@@ -180,6 +180,12 @@ README_SETS = _depth_mask_sets(" depth mask top shallow", annotate=_TOP_SHALLOW,
 #: defaults, since 2026-12-24, when it gained 11 of 360 images alone over these sets (the bundled recipe 16 of 720).
 README_SETS_EDGE5 = _depth_mask_sets(" depth mask top shallow edge5", annotate=_TOP_SHALLOW,
                                      seed_sets=_SEED_SETS + _FRESH_SEED_SETS, edge_weight=5.0)
+#: ... and their runs annotated with a third crop between the two (annotate --scales 0.8,0.9,1): more votes at the sizes
+#: that help. Rows "... edge5 scales 0.8,0.9,1" (the "scales 0.8,1" earlier in the name is the family's). On
+#: 2026-12-24: 316 against 324 of 360 alone.
+README_SETS_EDGE5_THREE_SCALES = _depth_mask_sets(" depth mask top shallow edge5 scales 0.8,0.9,1",
+                                                  annotate={**_TOP_SHALLOW, "scales": (0.8, 0.9, 1.0)},
+                                                  seed_sets=_SEED_SETS + _FRESH_SEED_SETS, edge_weight=5.0)
 
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
@@ -451,6 +457,7 @@ RECIPES = {
     # The first is the README's recipe since 2026-12-22, on the fresh seeds too, where it trains those runs.
     **README_SETS,
     **README_SETS_EDGE5,
+    **README_SETS_EDGE5_THREE_SCALES,
     **_depth_mask_sets(" depth mask top span shallow",
                        annotate=dict(translate_to="top", top_span=True, max_concavity=SHALLOW)),
     # The README's recipe with the depth image as a further generator input (train --depth: Cornell's d.tiff per
