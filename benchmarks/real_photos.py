@@ -468,17 +468,14 @@ RECIPES = {
                        seed_sets=_SEED_SETS[:2], depth_channel=True),
     # The README's recipe and the bundled model's on photos without depth (an RGB camera's): trained on Cornell's depth
     # as ever, annotate then finds the masks by colour and moves labels to the mask's centroid, as the baseline does.
-    # Their runs, annotated again.
-    **{f"{name} photos without depth": _without_depth(recipe) for name, recipe in README_SETS.items()},
-    **{f"{name} photos without depth": _without_depth(recipe) for name, recipe in BUNDLED_SEEDS.items()},
+    # Their runs, annotated again: at edge weight 10 and, since 2026-12-24, at half of it.
+    **{f"{name} photos without depth": _without_depth(recipe)
+       for name, recipe in {**README_SETS, **BUNDLED_SEEDS, **README_SETS_EDGE5, **BUNDLED_EDGE5}.items()},
     # The README's recipe's members at edge 5 and at edge 10 voting together (six generators), on the three sets whose
     # edge-10 runs are cached: does a vote across edge weights keep what each gets right? Information only (2026-12-24:
     # asked after seeing two images each edge weight gets wrong on every set).
     **{f"{name} + edge10 members": {**recipe, "members": [{}, {"edge_weight": 10.0}]}
        for name, recipe in list(README_SETS_EDGE5.items())[:3]},
-    # ... and both with half the region's edge weight, their runs annotated again.
-    **{f"{name} photos without depth": _without_depth(recipe)
-       for name, recipe in {**README_SETS_EDGE5, **BUNDLED_EDGE5}.items()},
     # One generator, seeds 0 to 11, on photos without depth: trained on depth masks (the README's recipe since
     # 2026-12-22, as the bundled model is) or on colour masks (before; a colour model never needs depth), both labelled
     # with annotate's defaults of today. Which one-generator recipe should a bundled model that meets RGB photos have?
