@@ -170,6 +170,15 @@ BUNDLED_EDGE7 = _bundled_variant("edge7 ", edge_weight=7.0)
 #: lost (stopped after seeds 0-3) and 3000 passed seeds 0-5 (325 against 321 of 360), then came level over twelve.
 BUNDLED_L1 = {**_bundled_variant("edge5 l1 100 ", edge_weight=5.0, lambda_l1=100.0),
               **_bundled_variant("edge5 l1 3000 ", edge_weight=5.0, lambda_l1=3000.0)}
+#: The bundled recipe with the discriminator judging 16 px patches (train --patch 16: the outline's texture, where
+#: PatchGAN 70 sees 70 of the crop's 128 px, the placement too), and with the least-squares GAN loss (--gan-mode lsgan),
+#: each measured before only on synthetic scenes with the layer head or not at all. On 2026-12-24 both lost over seeds
+#: 0-5: 314 and 308 against 321 of 360.
+BUNDLED_CRITICS = {**_bundled_variant("edge5 patch 16 ", edge_weight=5.0, patch=16),
+                   **_bundled_variant("edge5 lsgan ", edge_weight=5.0, gan_mode="lsgan")}
+#: The bundled recipe with batches of 8 (train --batch-size 8): the same 1,000 steps see twice the crops. On 2026-12-24
+#: 207 against 214 of 240 after seeds 0-3, stopped.
+BUNDLED_BATCH8 = _bundled_variant("edge5 batch 8 ", edge_weight=5.0, batch_size=8)
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -400,6 +409,8 @@ RECIPES = {
     **BUNDLED_EDGE3,
     **BUNDLED_EDGE7,
     **BUNDLED_L1,
+    **BUNDLED_CRITICS,
+    **BUNDLED_BATCH8,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
