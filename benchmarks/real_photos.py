@@ -177,7 +177,7 @@ BUNDLED_L1 = {**_bundled_variant("edge5 l1 100 ", edge_weight=5.0, lambda_l1=100
 BUNDLED_CRITICS = {**_bundled_variant("edge5 patch 16 ", edge_weight=5.0, patch=16),
                    **_bundled_variant("edge5 lsgan ", edge_weight=5.0, gan_mode="lsgan")}
 #: The bundled recipe with batches of 8 (train --batch-size 8): the same 1,000 steps see twice the crops. On 2026-12-24
-#: 207 against 214 of 240 after seeds 0-3, stopped.
+#: 315 against 321 of 360 over seeds 0-5.
 BUNDLED_BATCH8 = _bundled_variant("edge5 batch 8 ", edge_weight=5.0, batch_size=8)
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
