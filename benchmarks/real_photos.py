@@ -178,6 +178,10 @@ BUNDLED_CRITICS = {**_bundled_variant("edge5 patch 16 ", edge_weight=5.0, patch=
                    **_bundled_variant("edge5 lsgan ", edge_weight=5.0, gan_mode="lsgan")}
 #: The bundled recipe with batches of 8 (train --batch-size 8): the same 1,000 steps see twice the crops. On 2026-12-24
 #: 315 against 321 of 360 over seeds 0-5.
+#: The bundled recipe with the L1 against the nearest of every positive of the image (train --best-of 10, the sample's
+#: most), where 6 leaves the 11 images with 7 to 10 positives a few that are targets only in their own pairs. On
+#: 2026-12-24 319 against 321 of 360 over seeds 0-5.
+BUNDLED_BEST_OF_10 = _bundled_variant("edge5 best-of 10 ", edge_weight=5.0, best_of=10)
 BUNDLED_BATCH8 = _bundled_variant("edge5 batch 8 ", edge_weight=5.0, batch_size=8)
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
@@ -411,6 +415,7 @@ RECIPES = {
     **BUNDLED_L1,
     **BUNDLED_CRITICS,
     **BUNDLED_BATCH8,
+    **BUNDLED_BEST_OF_10,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
