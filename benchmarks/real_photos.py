@@ -165,24 +165,19 @@ BUNDLED_EDGE5 = _bundled_variant("edge5 ", edge_weight=5.0)
 BUNDLED_EDGE3 = _bundled_variant("edge3 ", edge_weight=3.0)
 #: ... and with edge weight 7 (1 in 9), the one point left between 5 and 10.
 BUNDLED_EDGE7 = _bundled_variant("edge7 ", edge_weight=7.0)
-#: The bundled recipe with the L1 term's weight of the paper (100: the GAN term ten times heavier) and with 3000 (a
-#: third as heavy) around train's 1000, which was chosen on synthetic scenes with the layer head. On 2026-12-24 100
-#: lost (stopped after seeds 0-3) and 3000 passed seeds 0-5 (325 against 321 of 360), then came level over twelve.
-BUNDLED_L1 = {**_bundled_variant("edge5 l1 100 ", edge_weight=5.0, lambda_l1=100.0),
-              **_bundled_variant("edge5 l1 3000 ", edge_weight=5.0, lambda_l1=3000.0)}
-#: The bundled recipe with the discriminator judging 16 px patches (train --patch 16: the outline's texture, where
-#: PatchGAN 70 sees 70 of the crop's 128 px, the placement too), and with the least-squares GAN loss (--gan-mode lsgan),
-#: each measured before only on synthetic scenes with the layer head or not at all. On 2026-12-24 both lost over seeds
-#: 0-5: 314 and 308 against 321 of 360.
-BUNDLED_CRITICS = {**_bundled_variant("edge5 patch 16 ", edge_weight=5.0, patch=16),
-                   **_bundled_variant("edge5 lsgan ", edge_weight=5.0, gan_mode="lsgan")}
-#: The bundled recipe with batches of 8 (train --batch-size 8): the same 1,000 steps see twice the crops. On 2026-12-24
-#: 315 against 321 of 360 over seeds 0-5.
-#: The bundled recipe with the L1 against the nearest of every positive of the image (train --best-of 10, the sample's
-#: most), where 6 leaves the 11 images with 7 to 10 positives a few that are targets only in their own pairs. On
-#: 2026-12-24 319 against 321 of 360 over seeds 0-5.
-BUNDLED_BEST_OF_10 = _bundled_variant("edge5 best-of 10 ", edge_weight=5.0, best_of=10)
-BUNDLED_BATCH8 = _bundled_variant("edge5 batch 8 ", edge_weight=5.0, batch_size=8)
+#: The bundled recipe at edge weight 5 with one GAN option changed, each never measured on real photos before
+#: 2026-12-24 (row names ``... edge5 {option}1000 steps ...``), and what it scored alone over seeds 0-5 against 321 of 360:
+#: - the L1 term's weight of the paper (100: the GAN term ten times heavier; lost, stopped after seeds 0-3) and 3000
+#:   (a third as heavy; 325, then level over twelve seeds) around train's 1000, chosen on synthetic scenes;
+#: - the discriminator judging 16 px patches (the outline's texture, where PatchGAN 70 sees 70 of the crop's 128 px,
+#:   the placement too; 314) and the least-squares GAN loss (measured before only on synthetic scenes; 308);
+#: - batches of 8 (the same 1,000 steps see twice the crops; 315);
+#: - the L1 against the nearest of every positive of the image (best-of 10, the sample's most, where 6 leaves the 11
+#:   images with 7 to 10 positives a few that are targets only in their own pairs; 319).
+_EDGE5_GAN_OPTIONS = {"l1 100 ": dict(lambda_l1=100.0), "l1 3000 ": dict(lambda_l1=3000.0), "patch 16 ": dict(patch=16),
+                      "lsgan ": dict(gan_mode="lsgan"), "batch 8 ": dict(batch_size=8), "best-of 10 ": dict(best_of=10)}
+BUNDLED_EDGE5_GAN = {name: recipe for option, train in _EDGE5_GAN_OPTIONS.items()
+                     for name, recipe in _bundled_variant(f"edge5 {option}", edge_weight=5.0, **train).items()}
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -412,10 +407,7 @@ RECIPES = {
     **BUNDLED_EDGE5,
     **BUNDLED_EDGE3,
     **BUNDLED_EDGE7,
-    **BUNDLED_L1,
-    **BUNDLED_CRITICS,
-    **BUNDLED_BATCH8,
-    **BUNDLED_BEST_OF_10,
+    **BUNDLED_EDGE5_GAN,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
