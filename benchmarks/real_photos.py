@@ -165,7 +165,7 @@ BUNDLED_EDGE5 = _bundled_variant("edge5 ", edge_weight=5.0)
 BUNDLED_EDGE3 = _bundled_variant("edge3 ", edge_weight=3.0)
 #: ... and with edge weight 7 (1 in 9), the one point left between 5 and 10.
 BUNDLED_EDGE7 = _bundled_variant("edge7 ", edge_weight=7.0)
-#: The bundled recipe at edge weight 5 with one GAN option changed, each never measured on real photos before
+#: The bundled recipe at edge weight 5 with one training option changed, each never measured on real photos before
 #: 2026-12-24 (row names ``... edge5 {option}1000 steps ...``), and what it scored alone over seeds 0-5 against 321 of 360:
 #: - the L1 term's weight of the paper (100: the GAN term ten times heavier; lost, stopped after seeds 0-3) and 3000
 #:   (a third as heavy; 325, then level over twelve seeds) around train's 1000, chosen on synthetic scenes;
@@ -173,11 +173,17 @@ BUNDLED_EDGE7 = _bundled_variant("edge7 ", edge_weight=7.0)
 #:   the placement too; 314) and the least-squares GAN loss (measured before only on synthetic scenes; 308);
 #: - batches of 8 (the same 1,000 steps see twice the crops; 315);
 #: - the L1 against the nearest of every positive of the image (best-of 10, the sample's most, where 6 leaves the 11
-#:   images with 7 to 10 positives a few that are targets only in their own pairs; 319).
-_EDGE5_GAN_OPTIONS = {"l1 100 ": dict(lambda_l1=100.0), "l1 3000 ": dict(lambda_l1=3000.0), "patch 16 ": dict(patch=16),
-                      "lsgan ": dict(gan_mode="lsgan"), "batch 8 ": dict(batch_size=8), "best-of 10 ": dict(best_of=10)}
-BUNDLED_EDGE5_GAN = {name: recipe for option, train in _EDGE5_GAN_OPTIONS.items()
-                     for name, recipe in _bundled_variant(f"edge5 {option}", edge_weight=5.0, **train).items()}
+#:   images with 7 to 10 positives a few that are targets only in their own pairs; 319);
+#: - one-sided label smoothing (the discriminator's real target 0.9; 325, then 642 of 720 over twelve seeds against
+#:   640), the learning rate twice and half pix2pix's 2e-4 (both lost, stopped after seeds 0-3), twice the crop jitter
+#:   (lost, stopped after seed 4) and the rate's decay from a quarter of the steps, not half (level after
+#:   seeds 0-3, 214 of 240 against 214; seeds 4 and 5 not yet run).
+_EDGE5_TRAIN_OPTIONS = {"l1 100 ": dict(lambda_l1=100.0), "l1 3000 ": dict(lambda_l1=3000.0), "patch 16 ": dict(patch=16),
+                        "lsgan ": dict(gan_mode="lsgan"), "batch 8 ": dict(batch_size=8), "best-of 10 ": dict(best_of=10),
+                        "smooth 0.1 ": dict(label_smoothing=0.1), "lr 4e-4 ": dict(lr=4e-4), "lr 1e-4 ": dict(lr=1e-4),
+                        "jitter 0.234 ": dict(jitter=60 / 256), "decay 0.25 ": dict(decay_start=0.25)}
+BUNDLED_EDGE5_OPTIONS = {name: recipe for option, train in _EDGE5_TRAIN_OPTIONS.items()
+                         for name, recipe in _bundled_variant(f"edge5 {option}", edge_weight=5.0, **train).items()}
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -407,7 +413,7 @@ RECIPES = {
     **BUNDLED_EDGE5,
     **BUNDLED_EDGE3,
     **BUNDLED_EDGE7,
-    **BUNDLED_EDGE5_GAN,
+    **BUNDLED_EDGE5_OPTIONS,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
