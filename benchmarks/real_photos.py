@@ -176,11 +176,16 @@ BUNDLED_EDGE7 = _bundled_variant("edge7 ", edge_weight=7.0)
 #:   images with 7 to 10 positives a few that are targets only in their own pairs; 319);
 #: - one-sided label smoothing (the discriminator's real target 0.9; 325, then 642 of 720 over twelve seeds against
 #:   640), the learning rate twice and half pix2pix's 2e-4 (both lost, stopped after seeds 0-3), twice the crop jitter
-#:   (lost, stopped after seed 4) and the rate's decay from a quarter of the steps, not half (322, level).
+#:   (lost, stopped after seed 4) and the rate's decay from a quarter of the steps, not half (322, level);
+#: - the discriminator twice as wide (ndf 32; 324) and half as wide (ndf 8; lost, stopped after seed 4), Adam's
+#:   beta1 at 0.9, not pix2pix's 0.5 (lost, stopped after seed 3), and the moment loss at 0.5 (lost, stopped after
+#:   seed 2).
 _EDGE5_TRAIN_OPTIONS = {"l1 100 ": dict(lambda_l1=100.0), "l1 3000 ": dict(lambda_l1=3000.0), "patch 16 ": dict(patch=16),
                         "lsgan ": dict(gan_mode="lsgan"), "batch 8 ": dict(batch_size=8), "best-of 10 ": dict(best_of=10),
                         "smooth 0.1 ": dict(label_smoothing=0.1), "lr 4e-4 ": dict(lr=4e-4), "lr 1e-4 ": dict(lr=1e-4),
-                        "jitter 0.234 ": dict(jitter=60 / 256), "decay 0.25 ": dict(decay_start=0.25)}
+                        "jitter 0.234 ": dict(jitter=60 / 256), "decay 0.25 ": dict(decay_start=0.25),
+                        "ndf 32 ": dict(ndf=32), "ndf 8 ": dict(ndf=8),
+                        "beta1 0.9 ": dict(beta1=0.9), "moment 0.5 ": dict(moment_weight=0.5)}
 BUNDLED_EDGE5_OPTIONS = {name: recipe for option, train in _EDGE5_TRAIN_OPTIONS.items()
                          for name, recipe in _bundled_variant(f"edge5 {option}", edge_weight=5.0, **train).items()}
 
