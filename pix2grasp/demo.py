@@ -12,7 +12,7 @@ import html
 import json
 import shutil
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +45,44 @@ class DemoConfig:
     def tiny(cls) -> "DemoConfig":
         """For the end-to-end test: seconds, not minutes."""
         return cls(scenes=16, steps=6, save_every=3, size=64, crop_size=160, ngf=4, ndf=4, batch_size=2, workers=1)
+
+
+def _claim_folder(out: Path, cfg: DemoConfig, checkpoint) -> None:
+    """Record the run's sizes and model in ``OUT/demo.json``; refuse a folder holding a demo of other ones.
+
+    Every stage resumes from what ``OUT`` holds, so a folder's run of other sizes would be partly reused: a model
+    trained on other scenes, whose split may have put the held-out objects of this one in its training.
+
+    Parameters
+    ----------
+    out : Path
+        The demo's folder (created).
+    cfg : DemoConfig
+    checkpoint : str or Path or None
+        The model the run annotates with, or None: it trains its own.
+
+    Raises
+    ------
+    InputError
+        ``OUT/demo.json`` records other sizes or another model, naming each difference.
+    """
+    from .datasets.files import atomic_path
+    from .datasets.problems import InputError
+
+    # The number of workers changes no file (the scenes are the same whatever it is).
+    sizes = {k: v for k, v in asdict(cfg).items() if k != "workers"}
+    claim = {**sizes, "checkpoint": str(Path(checkpoint).resolve()) if checkpoint is not None else None}
+    path = out / "demo.json"
+    if path.is_file():
+        before = json.loads(path.read_text())
+        changed = [f"{k} {before.get(k)!r} -> {v!r}" for k, v in claim.items() if before.get(k) != v]
+        if changed:
+            raise InputError(path, "a demo of other sizes or another model is in this folder ("
+                             + ", ".join(changed) + "), and its files would be reused: run the demo into a new "
+                             "folder, or delete this one")
+        return
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(claim, indent=2))
 
 
 def _heldout(out: Path) -> tuple[Path, list, dict]:
@@ -115,6 +153,12 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     -------
     summary : dict
         Per stage: its numbers and ``seconds``.
+
+    Raises
+    ------
+    InputError
+        ``out`` holds a demo of other sizes or another ``checkpoint`` (``OUT/demo.json``, written first): each
+        stage resumes from the files it finds, so only a run of the same sizes may continue there.
     """
     from .annotator.annotate import annotate
     from .annotator.scoring import grasp_scores
@@ -129,6 +173,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     cfg = config or DemoConfig()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    _claim_folder(out, cfg, checkpoint)
     quiet = Problems(echo=None)
     stages: dict = {}
 

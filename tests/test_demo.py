@@ -1,9 +1,12 @@
 import json
+from dataclasses import replace
 
 import pyarrow.parquet as pq
+import pytest
 
 from click.testing import CliRunner
 
+from pix2grasp.datasets.problems import InputError
 from pix2grasp.demo import DemoConfig, run_demo
 
 
@@ -48,3 +51,14 @@ def test_demo_command_reuses_a_checkpoint(tmp_path):
         demo_module.DemoConfig.quick = original
     assert r.exit_code == 0, r.output
     assert "accuracy on held-out objects" in r.output and "feasible on the Baxter" in r.output
+    # A folder keeps one demo: other sizes, or another model, would resume from its scenes, pairs and run (a model
+    # trained on other scenes, perhaps on this split's held-out objects). Refused before any work, naming the change.
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    with pytest.raises(InputError, match=r"steps 6 -> 9, save_every 3 -> 9"):
+        run_demo(tmp_path / "first", replace(DemoConfig.tiny(), steps=9, save_every=9), progress=False,
+                 echo=lambda _: None)
+    with pytest.raises(InputError, match="checkpoint None -> "):
+        run_demo(tmp_path / "first", DemoConfig.tiny(), tmp_path / "first" / "run" / "best.pt", progress=False,
+                 echo=lambda _: None)
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
+    demo_module._claim_folder(tmp_path / "first", DemoConfig.tiny(), None)  # the same sizes may resume there

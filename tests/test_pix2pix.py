@@ -163,6 +163,9 @@ def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
         train(tiny_pairs, tmp_path / "b", _cfg(edge_weight=5.0), device="cpu", progress=False, resume=True)
     longer = train(tiny_pairs, tmp_path / "b", _cfg(steps=9), device="cpu", progress=False, resume=True)
     assert longer["step"] == 9
+    # A shorter one is refused: the finished run would hand back weights of 9 steps as a run of 6.
+    with pytest.raises(InputError, match="trained to step 9, past this run's 6 steps"):
+        train(tiny_pairs, tmp_path / "b", _cfg(), device="cpu", progress=False, resume=True)
     from PIL import Image
 
     sheet = Image.open(tmp_path / "a" / "samples" / "step_0000006.png")

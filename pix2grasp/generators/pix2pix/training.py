@@ -523,6 +523,11 @@ class _Checkpointer:
             # Continuing would give weights of neither recipe, and a finished run would return its old weights.
             raise InputError(self.run / "latest.pt", "trained with another recipe (" + ", ".join(changed)
                              + "): resume it with its own options, or train into a new run folder")
+        if int(state["step"]) > self.cfg.steps:
+            # A finished run would hand back weights trained past this schedule, as if they were of it.
+            raise InputError(self.run / "latest.pt", f"trained to step {state['step']}, past this run's "
+                             f"{self.cfg.steps} steps: resume it with at least {state['step']}, or train into a "
+                             "new run folder")
         m.load(state)
         torch.set_rng_state(state["torch_rng"])
         self.best = state.get("best")
