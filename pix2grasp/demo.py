@@ -47,44 +47,6 @@ class DemoConfig:
         return cls(scenes=16, steps=6, save_every=3, size=64, crop_size=160, ngf=4, ndf=4, batch_size=2, workers=1)
 
 
-def _claim_folder(out: Path, cfg: DemoConfig, checkpoint) -> None:
-    """Record the run's sizes and model in ``OUT/demo.json``; refuse a folder holding a demo of other ones.
-
-    Every stage resumes from what ``OUT`` holds, so a folder's run of other sizes would be partly reused: a model
-    trained on other scenes, whose split may have put the held-out objects of this one in its training.
-
-    Parameters
-    ----------
-    out : Path
-        The demo's folder (created).
-    cfg : DemoConfig
-    checkpoint : str or Path or None
-        The model the run annotates with, or None: it trains its own.
-
-    Raises
-    ------
-    InputError
-        ``OUT/demo.json`` records other sizes or another model, naming each difference.
-    """
-    from .datasets.files import atomic_path
-    from .datasets.problems import InputError
-
-    # The number of workers changes no file (the scenes are the same whatever it is).
-    sizes = {k: v for k, v in asdict(cfg).items() if k != "workers"}
-    claim = {**sizes, "checkpoint": str(Path(checkpoint).resolve()) if checkpoint is not None else None}
-    path = out / "demo.json"
-    if path.is_file():
-        before = json.loads(path.read_text())
-        changed = [f"{k} {before.get(k)!r} -> {v!r}" for k, v in claim.items() if before.get(k) != v]
-        if changed:
-            raise InputError(path, "a demo of other sizes or another model is in this folder ("
-                             + ", ".join(changed) + "), and its files would be reused: run the demo into a new "
-                             "folder, or delete this one")
-        return
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(claim, indent=2))
-
-
 def _heldout(out: Path) -> tuple[Path, list, dict]:
     """The test split's images (objects held out of training and validation) with their labels and depth.
 
@@ -163,6 +125,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     from .annotator.annotate import annotate
     from .annotator.scoring import grasp_scores
     from .calibration.camera import calibrate_camera
+    from .datasets.files import claim_folder
     from .datasets.problems import InputError, Problems
     from .generators.pix2pix.config import TrainConfig
     from .generators.pix2pix.pairs import make_pairs
@@ -173,7 +136,11 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     cfg = config or DemoConfig()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _claim_folder(out, cfg, checkpoint)
+    # Every stage resumes from what OUT holds: a demo of other sizes there would lend this one its model, trained on
+    # other scenes, whose split may have put this one's held-out objects in its training.
+    sizes = {k: v for k, v in asdict(cfg).items() if k != "workers"}  # the workers change no file
+    claim_folder(out / "demo.json", {**sizes, "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None},
+                 "a demo")
     quiet = Problems(echo=None)
     stages: dict = {}
 

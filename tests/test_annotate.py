@@ -15,6 +15,7 @@ from pix2grasp.datasets import CornellDataset, read_cornell_rectangles
 from pix2grasp.datasets.crop import SquareCrop
 from pix2grasp.datasets.geometry import angle_difference, params_to_corners
 from pix2grasp.datasets.images import read_depth, write_rgb
+from pix2grasp.datasets.problems import InputError
 from pix2grasp.datasets.tables import read_table
 from pix2grasp.datasets.drawing import RectangleStyle, draw_rectangles
 from pix2grasp.generators.pix2pix.config import TrainConfig
@@ -57,6 +58,11 @@ def test_annotate_is_resumable_shardable_and_names_failures(tiny_model, tiny_sce
     both = annotate(tiny_model, images, out, shard=(1, 2), fallback="geometric", progress=False)
     again = annotate(tiny_model, images, out, shard=(0, 2), fallback="geometric", progress=False)
     assert again["resumed"] == first["images"]
+    # Another option, or another model, would mix its labels with the finished ones: refused, naming the change.
+    with pytest.raises(InputError, match="fallback 'geometric' -> None"):
+        annotate(tiny_model, images, out, shard=(0, 2), fallback=None, progress=False)
+    with pytest.raises(InputError, match="models"):
+        annotate(None, images, out, shard=(0, 2), fallback="geometric", progress=False)
     t = read_table(out / "annotations").to_pylist()
     assert {r["status"] for r in t} <= {"ok", "no_plate_pixels", "one_cluster", "not_line_like",
                                          "plates_not_parallel", "no_opening_edge", "off_object"}

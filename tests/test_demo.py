@@ -61,4 +61,3 @@ def test_demo_command_reuses_a_checkpoint(tmp_path):
         run_demo(tmp_path / "first", DemoConfig.tiny(), tmp_path / "first" / "run" / "best.pt", progress=False,
                  echo=lambda _: None)
     assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
-    demo_module._claim_folder(tmp_path / "first", DemoConfig.tiny(), None)  # the same sizes may resume there

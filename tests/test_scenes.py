@@ -9,6 +9,7 @@ import pytest
 from pix2grasp.datasets import CornellDataset, corners_to_params
 from pix2grasp.datasets.cameras import CameraSetup
 from pix2grasp.datasets.gripper import Gripper
+from pix2grasp.datasets.problems import InputError
 from pix2grasp.generators.scenes.grasps import grasps_from_mask
 from pix2grasp.generators.scenes.checks import validate_scenes
 from pix2grasp.generators.scenes.render import generate_scenes
@@ -82,6 +83,12 @@ def test_scenes_are_deterministic_resumable_and_readable(tmp_path):
     (a / "01" / "pcd0102r.png").unlink()
     again = generate_scenes(a, 4, seed=5, progress=False)
     assert again["rendered"] == 1 and again["skipped"] == 3
+    assert _digest(a) == _digest(b)
+    # Another seed or look would leave the finished images of this one beside its own: refused before any work.
+    with pytest.raises(InputError, match="seed 5 -> 6"):
+        generate_scenes(a, 5, seed=6, progress=False)
+    with pytest.raises(InputError, match="look 'plain' -> 'photo'"):
+        generate_scenes(a, 5, seed=5, look="photo", progress=False)
     assert _digest(a) == _digest(b)
     # The Cornell tree reads back, with 2-10 positives per image and object ids.
     samples = list(CornellDataset(a))

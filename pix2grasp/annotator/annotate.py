@@ -34,7 +34,9 @@ which GG-CNN's and GR-ConvNet's loaders read as it is;
 ``annotations.parquet`` (one row per candidate, labels first, with
 ``source_image`` naming the input image); optional overlays and an HTML
 contact sheet. Finished images are recorded in ``OUT/.done/`` so a rerun
-resumes. ``shard = (i, n)`` takes every n-th image from the i-th, for many
+resumes; with the model and options recorded there too
+(``.done/options.json``), so that a rerun with others is refused rather than
+mixing their labels in. ``shard = (i, n)`` takes every n-th image from the i-th, for many
 machines writing into one ``OUT``: each shard writes its own
 ``annotations/part-<i>-of-<n>.parquet``, and every reader takes that folder
 as one table (``pix2grasp merge`` joins it into one file).
@@ -522,11 +524,19 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
         ``statuses``, ``routes``, ``with_depth``: counted over every image in
         ``OUT`` that any shard has finished; ``shard_images`` (this shard's),
         ``skipped``, ``resumed``, ``table`` (this shard's part), ``seconds``.
+
+    Raises
+    ------
+    InputError
+        ``OUT`` holds labels made from other images, by other models or with
+        other options (``OUT/.done/options.json`` names each difference).
     """
     import time
 
     from ..datasets.progress import progress as progress_bar
     from ..datasets.images import list_images
+    from ..datasets.files import claim_folder
+    from ..generators.pix2pix.bundle import weights_digest
     from ..generators.pix2pix.inference import load_models
     from ..generators.pix2pix.views import first_views
 
@@ -555,6 +565,15 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     if fallback == "ranked" and ranker is None:
         raise ValueError("fallback 'ranked' needs the model's ranker: rank 'learned' and a model trained with it")
     done_dir = out / ".done"
+    # Finished images are not labelled again: labels of another model or other options must not be mixed in. Every
+    # shard records the same options.
+    claim_folder(done_dir / "options.json",
+                 {"images": str(Path(images).resolve()), "models": [weights_digest(m.G.state_dict()) for m in models],
+                  "samples": samples, "views": views, "scales": scales, "route_mode": route_mode,
+                  "refine_mode": refine_mode, "rank": rank or cfg.rank, "support_weight": support_weight,
+                  "span_limit": span_limit, "seat": seat, "translate_to": translate_to, "top_span": top_span,
+                  "max_concavity": max_concavity, "fallback": fallback, "seed": seed,
+                  "depth_dir": str(Path(depth_dir).resolve()) if depth_dir else None}, "labels")
     todo = [f for f in files if not (done_dir / f"{names[f]}.json").is_file()]
     t0 = time.perf_counter()
     bar = progress_bar(len(todo), "annotate", "img", enabled=progress)

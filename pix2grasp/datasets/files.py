@@ -1,14 +1,16 @@
-"""Atomic file writes (a temp file beside the target, then a rename), and cheap file copies."""
+"""Atomic file writes (a temp file beside the target, then a rename), cheap file copies, and the options a
+resumable output folder was made with."""
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_path", "write_text_atomic", "link_or_copy"]
+__all__ = ["atomic_path", "write_text_atomic", "link_or_copy", "claim_folder"]
 
 
 @contextmanager
@@ -76,3 +78,52 @@ def link_or_copy(src, dst) -> Path:
         with atomic_path(dst) as tmp:
             shutil.copy2(src, tmp)
     return dst
+
+
+def claim_folder(path, options: dict, what: str) -> None:
+    """Record the options a resumable output is made with at ``path``; refuse to go on with other ones.
+
+    A command that resumes from the files its folder holds would otherwise mix
+    them with results of other options and report the mixture as its own.
+
+    Parameters
+    ----------
+    path : str or Path
+        The record, a JSON file inside the output folder (written when absent).
+    options : dict
+        JSON-serialisable values that decide the output's contents (not, for
+        example, the number of workers).
+    what : str
+        What the folder holds, for the error: ``'a demo'``, ``'labels'``.
+
+    Raises
+    ------
+    InputError
+        ``path`` records other options; the message names each one that
+        changed, ``'name recorded -> asked'``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> claim_folder(d / "options.json", {"steps": 300}, "a demo")
+    >>> claim_folder(d / "options.json", {"steps": 300}, "a demo")  # the same: it may resume
+    >>> claim_folder(d / "options.json", {"steps": 2000}, "a demo")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    pix2grasp.datasets.problems.InputError: ...: this folder holds a demo made with other options (steps 300 -> 2000), which would be reused: write into a new folder, or delete this one
+    """
+    from .problems import InputError
+
+    path = Path(path)
+    # Through JSON, so that tuples compare with the lists a record reads back as.
+    options = json.loads(json.dumps(options))
+    if not path.is_file():
+        write_text_atomic(path, json.dumps(options, indent=2))
+        return
+    recorded = json.loads(path.read_text())
+    changed = [f"{key} {recorded.get(key)!r} -> {value!r}" for key, value in options.items()
+               if recorded.get(key) != value]
+    if changed:
+        raise InputError(path, f"this folder holds {what} made with other options ({', '.join(changed)}), "
+                         "which would be reused: write into a new folder, or delete this one")

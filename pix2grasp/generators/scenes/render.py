@@ -5,7 +5,8 @@
 ``pcd0100mask.png``), ``objects.parquet``, ``labels.parquet`` and
 ``camera.json``. Each image is a function of ``(seed, index)`` only, so the
 same seed gives the same files with any number of workers, and a rerun
-skips finished images.
+skips finished images; ``scenes.json`` records the seed and the scene
+options, and a rerun with others is refused.
 
 Cameras:
 
@@ -22,14 +23,14 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ...datasets.cameras import CAMERAS, LABEL_LEVEL, WORKSPACE, CameraSetup, camera_setup
 from ...datasets.cornell import GraspSample, write_cornell_sample, write_object_ids
-from ...datasets.files import atomic_path, write_text_atomic
+from ...datasets.files import atomic_path, claim_folder, write_text_atomic
 from ...datasets.images import read_rgb, write_depth, write_rgb
 from ...datasets.tables import part_path, samples_to_table, take_shard, write_table
 from ...datasets.trees import cornell_image_path
@@ -435,6 +436,9 @@ def generate_scenes(
     ------
     ValueError
         Unknown camera or category, count below 1, or an unwritable folder, before any work.
+    InputError
+        ``out`` holds scenes of another seed or other options (``scenes.json``
+        names each difference), before any work.
     """
     out = Path(out)
     cats = _check_args(out, count, camera, categories)
@@ -442,6 +446,8 @@ def generate_scenes(
     if look not in LOOKS:
         raise ValueError(f"look must be one of {', '.join(LOOKS)}, got {look!r}")
     config = SceneConfig(camera=camera, categories=cats, gripper=gripper, look=look)
+    # Finished images are skipped: images of another seed, camera or look must not be mixed in. The count may grow.
+    claim_folder(out / "scenes.json", {"seed": seed, **asdict(config)}, "scenes")
     camera_setup(camera).to_json(out / "camera.json")
     todo = [i for i in mine if not (out / ".meta" / f"{image_name(i)[1]}.json").is_file()]
     t0 = time.perf_counter()
