@@ -179,13 +179,16 @@ BUNDLED_EDGE7 = _bundled_variant("edge7 ", edge_weight=7.0)
 #:   (lost, stopped after seed 4) and the rate's decay from a quarter of the steps, not half (322, level);
 #: - the discriminator twice as wide (ndf 32; 324) and half as wide (ndf 8; lost, stopped after seed 4), Adam's
 #:   beta1 at 0.9, not pix2pix's 0.5 (lost, stopped after seed 3), and the moment loss at 0.5 (lost, stopped after
-#:   seed 2).
+#:   seed 2);
+#: - a moving average of the generator's weights (ema 0.995, about 200 steps' memory; 324) and the training crops
+#:   enlarged at random on top of the jitter (zoom 0.25, objects at 1.12 to 1.40 times; ZOOM).
 _EDGE5_TRAIN_OPTIONS = {"l1 100 ": dict(lambda_l1=100.0), "l1 3000 ": dict(lambda_l1=3000.0), "patch 16 ": dict(patch=16),
                         "lsgan ": dict(gan_mode="lsgan"), "batch 8 ": dict(batch_size=8), "best-of 10 ": dict(best_of=10),
                         "smooth 0.1 ": dict(label_smoothing=0.1), "lr 4e-4 ": dict(lr=4e-4), "lr 1e-4 ": dict(lr=1e-4),
                         "jitter 0.234 ": dict(jitter=60 / 256), "decay 0.25 ": dict(decay_start=0.25),
                         "ndf 32 ": dict(ndf=32), "ndf 8 ": dict(ndf=8),
-                        "beta1 0.9 ": dict(beta1=0.9), "moment 0.5 ": dict(moment_weight=0.5)}
+                        "beta1 0.9 ": dict(beta1=0.9), "moment 0.5 ": dict(moment_weight=0.5),
+                        "ema 0.995 ": dict(ema=0.995), "zoom 0.25 ": dict(zoom=0.25)}
 BUNDLED_EDGE5_OPTIONS = {name: recipe for option, train in _EDGE5_TRAIN_OPTIONS.items()
                          for name, recipe in _bundled_variant(f"edge5 {option}", edge_weight=5.0, **train).items()}
 
@@ -204,6 +207,10 @@ README_SETS_EDGE5 = _depth_mask_sets(" depth mask top shallow edge5", annotate=_
 README_SETS_EDGE5_THREE_SCALES = _depth_mask_sets(" depth mask top shallow edge5 scales 0.8,0.9,1",
                                                   annotate={**_TOP_SHALLOW, "scales": (0.8, 0.9, 1.0)},
                                                   seed_sets=_SEED_SETS + _FRESH_SEED_SETS, edge_weight=5.0)
+#: ... and with the training crops enlarged at random on top of the jitter (train --zoom 0.25), which gained 7 images
+#: alone over the bundled recipe's seeds 0-5 (328 against 321 of 360) on 2026-12-24. Rows "... edge5 zoom 0.25".
+README_SETS_EDGE5_ZOOM = _depth_mask_sets(" depth mask top shallow edge5 zoom 0.25", annotate=_TOP_SHALLOW,
+                                          seed_sets=_SEED_SETS + _FRESH_SEED_SETS, edge_weight=5.0, zoom=0.25)
 
 RECIPES = {
     "layer": dict(pairs=_PAIRS, train=dict(head="layer")),
@@ -476,6 +483,7 @@ RECIPES = {
     **README_SETS,
     **README_SETS_EDGE5,
     **README_SETS_EDGE5_THREE_SCALES,
+    **README_SETS_EDGE5_ZOOM,
     **_depth_mask_sets(" depth mask top span shallow",
                        annotate=dict(translate_to="top", top_span=True, max_concavity=SHALLOW)),
     # The README's recipe with the depth image as a further generator input (train --depth: Cornell's d.tiff per
