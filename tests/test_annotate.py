@@ -180,7 +180,7 @@ def test_auto_leaves_an_object_wider_than_the_jaws_open_where_the_generator_put_
     assert first(None).route == "translate"
 
 
-def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(tiny_model, tiny_scenes):
+def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(tiny_model, tiny_scenes, tmp_path):
     from pix2grasp.datasets.images import read_rgb
     from pix2grasp.datasets.objects import centroid, object_mask, object_top, table_height
     from pix2grasp.generators.pix2pix.inference import Pix2PixModel
@@ -230,7 +230,8 @@ def test_a_box_lying_on_its_side_is_grasped_across_its_top_where_depth_shows_it(
     read = model.read_batch([image], None, with_depth=True)[2][0]
     assert read is not None and read.shape == read_rgb(image).shape[:2]
     with pytest.raises(ValueError, match="translate_to must be one of centroid, top"):
-        annotate(tiny_model, tiny_scenes / "01", "unused", translate_to="middle")
+        annotate(tiny_model, tiny_scenes / "01", tmp_path / "unused", translate_to="middle")
+    assert not (tmp_path / "unused").exists()  # refused before anything is written
 
 
 def test_annotate_takes_its_depth_from_the_point_clouds_of_cornell_as_published(tiny_model, tiny_scenes, tmp_path):

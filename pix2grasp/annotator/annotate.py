@@ -256,6 +256,16 @@ class Label:
         return self.status == "ok"
 
 
+def _check_choices(route_mode: str, fallback, translate_to: str) -> None:
+    """Raise ValueError naming the choices where an option of :func:`label_image` is not one of them."""
+    if route_mode not in ROUTES:
+        raise ValueError(f"route must be one of {', '.join(ROUTES)}, got {route_mode!r}")
+    if fallback not in FALLBACKS:
+        raise ValueError(f"fallback must be one of {FALLBACKS}, got {fallback!r}")
+    if translate_to not in TRANSLATE_TARGETS:
+        raise ValueError(f"translate_to must be one of {', '.join(TRANSLATE_TARGETS)}, got {translate_to!r}")
+
+
 def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mode="fixed", median_h=None,
                 median_w=None, fallback=None, max_labels=5, mask=None, filled=True,
                 ranker: GraspRanker | None = None, support_weight: float = SUPPORT_WEIGHT,
@@ -339,18 +349,13 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     Pose Translation of regular objects to the centroid, refinement; then
     (not in the paper) the ranker's order and the seat on the object.
     """
-    if route_mode not in ROUTES:
-        raise ValueError(f"route must be one of {', '.join(ROUTES)}, got {route_mode!r}")
-    if fallback not in FALLBACKS:
-        raise ValueError(f"fallback must be one of {FALLBACKS}, got {fallback!r}")
+    _check_choices(route_mode, fallback, translate_to)
     if fallback == "ranked" and ranker is None:
         raise ValueError("fallback 'ranked' needs a ranker: a model trained with rank 'learned', not rank 'votes'")
     several = isinstance(crop, (list, tuple))
     frames = list(crop) if several else [crop] * len(candidates)
     if len(frames) != len(candidates) or (several and not frames):
         raise ValueError(f"{len(frames)} crops for {len(candidates)} candidates: give one crop, or one per candidate")
-    if translate_to not in TRANSLATE_TARGETS:
-        raise ValueError(f"translate_to must be one of {', '.join(TRANSLATE_TARGETS)}, got {translate_to!r}")
     given_top = translate_to == "top" and top is not None and mask is not None
     to_top = translate_to == "top" and depth is not None and not given_top  # the top found from depth
     # One foreground per image, from which each candidate's object is picked.
@@ -564,6 +569,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
         fallback = "ranked" if ranker is not None else None
     if fallback == "ranked" and ranker is None:
         raise ValueError("fallback 'ranked' needs the model's ranker: rank 'learned' and a model trained with it")
+    _check_choices(route_mode, fallback, translate_to)  # before the record below: a typo must not claim OUT
     done_dir = out / ".done"
     # Finished images are not labelled again: labels of another model or other options must not be mixed in. Every
     # shard records the same options.
