@@ -181,7 +181,8 @@ BUNDLED_EDGE7 = _bundled_variant("edge7 ", edge_weight=7.0)
 #:   beta1 at 0.9, not pix2pix's 0.5 (lost, stopped after seed 3), and the moment loss at 0.5 (lost, stopped after
 #:   seed 2);
 #: - a moving average of the generator's weights (ema 0.995, about 200 steps' memory; 324) and the training crops
-#:   enlarged at random on top of the jitter (zoom 0.25, objects at 1.12 to 1.40 times; ZOOM).
+#:   enlarged at random on top of the jitter (zoom 0.25, objects at 1.12 to 1.40 times; 328, then 650 of 720 over
+#:   twelve seeds against 640, five of them at the baseline + 15 on every fold alone against one).
 _EDGE5_TRAIN_OPTIONS = {"l1 100 ": dict(lambda_l1=100.0), "l1 3000 ": dict(lambda_l1=3000.0), "patch 16 ": dict(patch=16),
                         "lsgan ": dict(gan_mode="lsgan"), "batch 8 ": dict(batch_size=8), "best-of 10 ": dict(best_of=10),
                         "smooth 0.1 ": dict(label_smoothing=0.1), "lr 4e-4 ": dict(lr=4e-4), "lr 1e-4 ": dict(lr=1e-4),
