@@ -564,7 +564,8 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     translate_to = translate_to or cfg.translate_to
     to_top = translate_to == "top"  # label_image checks the name
     top_span = cfg.top_span if top_span is None else top_span
-    ranker = model.ranker if (rank or cfg.rank) == "learned" else None
+    rank = rank or cfg.rank
+    ranker = model.ranker if rank == "learned" else None
     if fallback == "auto":
         fallback = "ranked" if ranker is not None else None
     if fallback == "ranked" and ranker is None:
@@ -576,7 +577,7 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
     claim_folder(done_dir / "options.json",
                  {"images": str(Path(images).resolve()), "models": [weights_digest(m.G.state_dict()) for m in models],
                   "samples": samples, "views": views, "scales": scales, "route_mode": route_mode,
-                  "refine_mode": refine_mode, "rank": rank or cfg.rank, "support_weight": support_weight,
+                  "refine_mode": refine_mode, "rank": rank, "support_weight": support_weight,
                   "span_limit": span_limit, "seat": seat, "translate_to": translate_to, "top_span": top_span,
                   "max_concavity": max_concavity, "fallback": fallback, "seed": seed,
                   "depth_dir": str(Path(depth_dir).resolve()) if depth_dir else None}, "labels")
