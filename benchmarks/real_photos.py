@@ -192,6 +192,8 @@ _EDGE5_TRAIN_OPTIONS = {"l1 100 ": dict(lambda_l1=100.0), "l1 3000 ": dict(lambd
                         "ema 0.995 ": dict(ema=0.995), "zoom 0.25 ": dict(zoom=0.25)}
 BUNDLED_EDGE5_OPTIONS = {name: recipe for option, train in _EDGE5_TRAIN_OPTIONS.items()
                          for name, recipe in _bundled_variant(f"edge5 {option}", edge_weight=5.0, **train).items()}
+#: The bundled model's recipe since 2026-12-25, edge weight 5 and the zoom: its twelve seeds' rows of those above.
+BUNDLED_ZOOM = {name: recipe for name, recipe in BUNDLED_EDGE5_OPTIONS.items() if " edge5 zoom 0.25 " in name}
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -495,9 +497,11 @@ RECIPES = {
                        seed_sets=_SEED_SETS[:2], depth_channel=True),
     # The README's recipe and the bundled model's on photos without depth (an RGB camera's): trained on Cornell's depth
     # as ever, annotate then finds the masks by colour and moves labels to the mask's centroid, as the baseline does.
-    # Their runs, annotated again: at edge weight 10 and, since 2026-12-24, at half of it.
+    # Their runs, annotated again: at edge weight 10, since 2026-12-24 at half of it, and the bundled recipe since
+    # 2026-12-25 with the zoom too.
     **{f"{name} photos without depth": _without_depth(recipe)
-       for name, recipe in {**README_SETS, **BUNDLED_SEEDS, **README_SETS_EDGE5, **BUNDLED_EDGE5}.items()},
+       for name, recipe in {**README_SETS, **BUNDLED_SEEDS, **README_SETS_EDGE5, **BUNDLED_EDGE5,
+                            **BUNDLED_ZOOM}.items()},
     # The README's recipe's members at edge 5 and at edge 10 voting together (six generators), on the three sets whose
     # edge-10 runs are cached: does a vote across edge weights keep what each gets right? Information only (2026-12-24:
     # asked after seeing two images each edge weight gets wrong on every set).
