@@ -361,7 +361,7 @@ def info(checkpoint, as_json):
         click.echo(f"recipe: head {c.head}, mask channel {c.mask_channel}, depth channel {c.depth_channel}, "
                    f"prior channel {c.prior_channel}, edge weight {c.edge_weight}, moment weight {c.moment_weight}, "
                    f"best-of {c.best_of}, L1 x {c.lambda_l1}, ngf {c.ngf}, ndf {c.ndf}, patch {c.patch}, "
-                   f"refine {c.refine}, rank {c.rank}, ema {c.ema}, colour {c.colour}, seed {c.seed}")
+                   f"refine {c.refine}, rank {c.rank}, ema {c.ema}, colour {c.colour}, zoom {c.zoom}, seed {c.seed}")
         click.echo(f"input: {c.size} px from {c.crop} crops of {c.crop_size} px; medians h {c.median_h:.1f}, "
                    f"w {c.median_w:.1f} px; " + (f"widest openings {c.opening_p95:.1f} px (the span limit"
                                                    + (", judged on the top where depth shows it)" if c.top_span else ")")
