@@ -469,7 +469,9 @@ def test_models_vote_together_and_must_share_their_inputs(tiny_model, tiny_scene
     assert tables[1] and len(tables[1]) == len(tables[2])
     for one, two in zip(tables[1], tables[2]):
         assert two["support"] == 2 * one["support"]
-        assert np.allclose([one[k] for k in "xy"], [two[k] for k in "xy"]) and one["rank_score"] == two["rank_score"]
+        # The ranker's score equal to rounding: twice the votes are summed in another order.
+        assert np.allclose([one[k] for k in "xy"], [two[k] for k in "xy"])
+        assert one["rank_score"] == pytest.approx(two["rank_score"], rel=1e-12)
     # A model fed other crops (here: no mask channel, other sizes) cannot vote in the same frame.
     with pytest.raises(ValueError, match="mask_channel"):
         load_models([BUNDLED_MODEL, tiny_model], "cpu")
