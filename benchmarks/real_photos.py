@@ -148,13 +148,13 @@ BUNDLED_SEEDS = {f"region sizes-as-drawn 1000 steps no validation seed{k} scales
 _BUNDLED_AS_SHIPPED = _BUNDLED_OPTIONS[" top span"]
 
 
-def _bundled_variant(before: str, after: str = "", steps: int = 1000, **train) -> dict:
-    """The bundled recipe as shipped (the top span), seeds 0 to 11, with ``train``'s options changed: row names
-    ``region sizes-as-drawn {before}{steps} steps no validation {after}seed<k> ...``."""
+def _bundled_variant(before: str, after: str = "", steps: int = 1000, seeds: range = range(12), **train) -> dict:
+    """The bundled recipe as shipped (the top span), with ``train``'s options changed, one row per seed of ``seeds``
+    (0 to 11 unless asked): row names ``region sizes-as-drawn {before}{steps} steps no validation {after}seed<k> ...``."""
     return {f"region sizes-as-drawn {before}{steps} steps no validation {after}seed{k} scales 0.8,1 support 1 top span "
             f"seat depth mask top shallow": _on_depth_masks(_no_validation(k, steps=steps, annotate=_BUNDLED_AS_SHIPPED,
                                                                            **train))
-            for k in range(12)}
+            for k in seeds}
 
 
 #: The bundled recipe with half the region's edge weight (train --edge-weight 5), seeds 0 to 11: `make model`'s since
@@ -194,6 +194,10 @@ BUNDLED_EDGE5_OPTIONS = {name: recipe for option, train in _EDGE5_TRAIN_OPTIONS.
                          for name, recipe in _bundled_variant(f"edge5 {option}", edge_weight=5.0, **train).items()}
 #: The bundled model's recipe since 2026-12-25, edge weight 5 and the zoom: its twelve seeds' rows of those above.
 BUNDLED_ZOOM = {name: recipe for name, recipe in BUNDLED_EDGE5_OPTIONS.items() if " edge5 zoom 0.25 " in name}
+#: ... and its seeds 12 to 17, drawn after it was shipped: does one generator of it hold, on seeds no choice was made
+#: on, what it showed on the twelve, as a candidate for train's default (the README's recipe: three members)? It did,
+#: by the rule's minimum (2026-12-25): 322 of 360 alone, 972 of 1080 over the eighteen seeds (90.0 %, the README's).
+BUNDLED_ZOOM_FRESH = _bundled_variant("edge5 zoom 0.25 ", seeds=range(12, 18), edge_weight=5.0, zoom=0.25)
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -428,6 +432,7 @@ RECIPES = {
     **BUNDLED_EDGE3,
     **BUNDLED_EDGE7,
     **BUNDLED_EDGE5_OPTIONS,
+    **BUNDLED_ZOOM_FRESH,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
