@@ -506,7 +506,7 @@ RECIPES = {
     # 2026-12-25 with the zoom too.
     **{f"{name} photos without depth": _without_depth(recipe)
        for name, recipe in {**README_SETS, **BUNDLED_SEEDS, **README_SETS_EDGE5, **BUNDLED_EDGE5,
-                            **BUNDLED_ZOOM}.items()},
+                            **BUNDLED_ZOOM, **BUNDLED_ZOOM_FRESH}.items()},
     # The README's recipe's members at edge 5 and at edge 10 voting together (six generators), on the three sets whose
     # edge-10 runs are cached: does a vote across edge weights keep what each gets right? Information only (2026-12-24:
     # asked after seeing two images each edge weight gets wrong on every set).
