@@ -707,12 +707,28 @@ def fresh(folder: Path) -> Path:
     return folder
 
 
+#: Left in a run's ``checkpoints/`` by :func:`prune_saves`: its saves are gone, not never made.
+PRUNED = "pruned"
+
+
+def prune_saves(run: Path) -> None:
+    """Delete a trained run's intermediate checkpoints (``RUN/checkpoints/step_*.pt``, 33 MB each at ngf 16): only
+    the every-checkpoint columns read them. ``latest.pt`` (which a resumed run starts from) and ``best.pt`` stay."""
+    saves = list((run / "checkpoints").glob("step_*.pt"))
+    if saves:
+        (run / "checkpoints" / PRUNED).write_text(" ".join(saved.name for saved in saves))
+    for saved in saves:
+        saved.unlink()
+
+
 def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict], fold: str,
              every_checkpoint: bool = True) -> dict:
     """Train on the other folds, annotate and score the held-out one.
 
     ``every_checkpoint``: also score each saved checkpoint (the ``every_*`` columns), twelve passes of ``annotate``
     where the rest take six; a row that changes only ``annotate``'s options over cached runs seldom needs them.
+    Without it the runs' intermediate checkpoints are deleted once trained (:func:`prune_saves`): a benchmark of
+    hundreds of runs keeps two files each, not six.
     """
     from pix2grasp.annotator.annotate import annotate, write_baseline
     from pix2grasp.annotator.scoring import grasp_scores
@@ -766,10 +782,17 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         # Bagged members learn from draws of their own (the recipe's draw, the next, ...): together, every object.
         own = fold_pairs(val_fraction, drawn=p.get("objects_seed", 0) + k) if p.get("bagged") else pairs
         train(own, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
+        if not every_checkpoint:
+            prune_saves(run)
         (run.parent / "recipe.json").write_text(trained_as)
         seconds += _train_seconds(run)
         inits.add(cfg.init)
         runs.append(run)
+    saves = sorted((runs[0] / "checkpoints").glob("step_*.pt")) if every_checkpoint else []
+    if every_checkpoint and (runs[0] / "checkpoints" / PRUNED).is_file():
+        raise SystemExit(f"{name}, fold {fold}: {runs[0]} keeps no intermediate checkpoints (a row scored with "
+                         "--no-every-checkpoint deleted them): score this row with --no-every-checkpoint too, or "
+                         "delete that run folder to train it again")
     # A pre-training the members share was trained once: its minutes count once.
     seconds += sum(_train_seconds(Path(init).parent) for init in inits if init)
     latest = [r / "latest.pt" for r in runs]
@@ -811,7 +834,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     # Every saved checkpoint, by votes and by the run's ranker (a run without one falls back to votes), and
     # with the baseline ranked in.
     every = {"votes": [], "learned": []} | ({"ranked": []} if ranked else {})
-    for checkpoint in sorted((runs[0] / "checkpoints").glob("step_*.pt")) if every_checkpoint else []:
+    for checkpoint in saves:
         at_step = [r / "checkpoints" / checkpoint.name for r in runs]  # an ensemble's runs at the same step
         for order in every:
             dest = fresh(work / "every_checkpoint" / f"{checkpoint.stem}_{order}")
@@ -974,7 +997,8 @@ def main():
     ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
     ap.add_argument("--no-every-checkpoint", action="store_true",
                     help="Score only the final model, not each saved checkpoint too (a third of the passes): for rows "
-                         "that change annotate's options over cached runs.")
+                         "that change annotate's options over cached runs. The runs' intermediate checkpoints are "
+                         "then deleted once trained (latest.pt and best.pt stay).")
     ap.add_argument("--rescore", action="store_true",
                     help="Score finished folds again from their cached runs (columns added since they ran).")
     ap.add_argument("--reach", action="store_true",
