@@ -31,7 +31,7 @@ import time
 from dataclasses import asdict, replace
 from pathlib import Path
 
-__all__ = ["BUNDLE_RECIPE", "BUNDLE_TRAIN", "make_bundled_model"]
+__all__ = ["BUNDLE_RECIPE", "BUNDLE_TRAIN", "bundle_config", "make_bundled_model", "recipe_fields"]
 
 #: The bundled model's recipe: the real pairs' crop and masks (completed by depth), the training steps, and an
 #: optional synthetic pre-training (its scenes, their seed and look, its steps; ``pretrain_steps`` 0: none).
@@ -47,6 +47,53 @@ BUNDLE_RECIPE = dict(steps=1000, crop_size=200, size=128, depth_mask=True, pretr
 #: quarter (``zoom``, since 2026-12-25): 650 against 640 of 720 alone over twelve seeds, five of them at the
 #: baseline + 15 points on every fold against one.
 BUNDLE_TRAIN = dict(members=1, bn_batches=0, top_span=True, zoom=0.25)
+
+
+def bundle_config(seed: int = 0, steps: int = BUNDLE_RECIPE["steps"]):
+    """The training options ``make model`` trains the bundled generator with.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the training.
+    steps : int
+        Steps of the training on the real pairs (:data:`BUNDLE_RECIPE`'s by default).
+
+    Returns
+    -------
+    TrainConfig
+        :data:`BUNDLE_TRAIN` over ``TrainConfig``'s defaults.
+
+    Examples
+    --------
+    >>> bundle_config().zoom
+    0.25
+    """
+    from .generators.pix2pix.config import TrainConfig
+
+    return TrainConfig(seed=seed, steps=steps, **BUNDLE_TRAIN)
+
+
+def recipe_fields(cfg) -> dict:
+    """The fields of a ``TrainConfig`` that its training recipe sets: not those its pairs set, nor its ``init``.
+
+    Parameters
+    ----------
+    cfg : TrainConfig
+
+    Returns
+    -------
+    dict
+        Field name to value, in the order of ``TrainConfig``.
+
+    Examples
+    --------
+    >>> recipe_fields(bundle_config())["members"]
+    1
+    """
+    from .generators.pix2pix.config import PAIRS_FIELDS
+
+    return {k: v for k, v in asdict(cfg).items() if k not in (*PAIRS_FIELDS, "init")}
 
 
 def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = True, echo=print,
@@ -78,7 +125,6 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     from .annotator.scoring import grasp_scores
     from .datasets.images import list_images
     from .generators.pix2pix.bundle import BUNDLED_MODEL, export_generator
-    from .generators.pix2pix.config import PAIRS_FIELDS, TrainConfig
     from .generators.pix2pix.pairs import make_pairs
     from .generators.pix2pix.training import load_checkpoint, train
     from .generators.scenes.render import generate_scenes
@@ -90,8 +136,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
                     progress=progress)
     # A work folder made before depth masks (2026-12-22) holds colour pairs and runs trained on them: not resumed.
     masks = "_depthmask" if r["depth_mask"] else ""
-    cfg = TrainConfig(seed=seed, **BUNDLE_TRAIN)
-    tuned, runs = replace(cfg, steps=r["steps"]), []
+    tuned, runs = bundle_config(seed, r["steps"]), []
     data = f"{len(list_images(real))} real Cornell images ({Path(real).resolve().name}), every one learned from"
     if r["pretrain_steps"]:
         scenes = work / "scenes"
@@ -101,7 +146,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
         scene_pairs, pretrained = work / f"scene_pairs{masks}", work / f"pretrain{masks}"
         if not (scene_pairs / "pairs.parquet").is_file():
             make_pairs(scenes, scene_pairs, split="object", val_fraction=0.1, **pairs_kw)
-        train(scene_pairs, pretrained, replace(cfg, steps=r["pretrain_steps"]), device="cpu",
+        train(scene_pairs, pretrained, replace(tuned, steps=r["pretrain_steps"]), device="cpu",
               resume=True, score_fn=grasp_scores, progress=progress)
         echo(f"pre-trained on {r['scenes']} scenes: {time.perf_counter() - t0:.0f} s")
         tuned, runs = replace(tuned, init=str(pretrained / "latest.pt")), [pretrained]
@@ -114,13 +159,11 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     train(real_pairs, run, tuned, device="cpu", resume=True, score_fn=grasp_scores, progress=progress)
     runs.append(run)
     echo(f"trained on {real}: {time.perf_counter() - t0:.0f} s")
-    recipe_fields = {k: v for k, v in asdict(tuned).items()
-                     if k not in (*PAIRS_FIELDS, "init")}
     steps = f"{r['steps']} steps, final weights"
     provenance = {
         "data": data,
         "steps": f"{r['pretrain_steps']} pre-training + {steps}" if r["pretrain_steps"] else steps,
-        "recipe": f"train {recipe_fields}; pairs: object crops of {r['crop_size']} px at {r['size']} px, "
+        "recipe": f"train {recipe_fields(tuned)}; pairs: object crops of {r['crop_size']} px at {r['size']} px, "
                   + ("masks completed by depth, " if r["depth_mask"] else "") + "no validation split",
         "command": "make model",
         "train_seconds": round(sum(float(load_checkpoint(done / "latest.pt")["metrics"].get("seconds", 0))

@@ -1,6 +1,6 @@
 import json
 import shutil
-from dataclasses import asdict, replace
+from dataclasses import replace
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -394,9 +394,8 @@ def test_validation_routes_as_annotate_does_with_the_top_the_pairs_carry(tiny_pa
 
 
 def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp_path):
-    from pix2grasp.bundling import BUNDLE_RECIPE, BUNDLE_TRAIN
+    from pix2grasp.bundling import bundle_config, recipe_fields
     from pix2grasp.generators.pix2pix.bundle import BUNDLED_MODEL, weights_digest
-    from pix2grasp.generators.pix2pix.config import PAIRS_FIELDS
     from pix2grasp.generators.pix2pix.training import load_checkpoint
 
     assert BUNDLED_MODEL.is_file() and BUNDLED_MODEL.stat().st_size <= 10_000_000
@@ -406,9 +405,7 @@ def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp
     assert {"data", "steps", "recipe", "package_version", "command"} <= set(p)
     bundled = TrainConfig.from_dict(state["config"])
     # The shipped file is what `make model` makes now: trained with BUNDLE_TRAIN over train's defaults.
-    made = replace(TrainConfig(**BUNDLE_TRAIN), steps=BUNDLE_RECIPE["steps"])
-    recipe = [f for f in asdict(made) if f not in (*PAIRS_FIELDS, "init")]
-    assert {f: getattr(bundled, f) for f in recipe} == {f: getattr(made, f) for f in recipe}
+    assert recipe_fields(bundled) == recipe_fields(bundle_config())
     assert bundled.refine == "none"  # sizes as drawn: best on real photos
     assert bundled.depth_mask  # trained on pairs of pairs' default, so annotate completes its masks by depth alike
     assert bundled.translate_to == "top"  # Cornell's labels close on the top: they stay right moved there
