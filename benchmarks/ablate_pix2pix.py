@@ -144,9 +144,10 @@ def main():
         scored = {tag: [] for tag in SCORINGS}
         for i, fold in enumerate(folds):
             overrides = dict(CONFIGS[name])
+            # No zoom: the README's table was measured before it became train's default (2026-12-25).
             cfg = TrainConfig(steps=args.steps, save_every=max(args.steps // 3, 1), patch=70,
                               ngf=overrides.pop("ngf", args.ngf), ndf=16, batch_size=args.batch_size,
-                              val_images=10_000, members=1, **overrides)
+                              val_images=10_000, members=1, zoom=0.0, **overrides)
             run = args.out / ("run_" + name.replace("+", "").replace(" ", "_") + (f"_fold{i}" if args.folds else ""))
             t0 = time.perf_counter()
             train(fold, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)

@@ -51,7 +51,7 @@ Run (one torch job at a time on a 2-core machine):
 
 Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds (``--rescore`` labels and scores
 them again from their cached runs, for columns or code added since). ``--reach`` trains nothing: it takes finished
-rows as draws of one recipe (by default the README recipe's six seed sets) and prints how often a new
+rows as draws of one recipe (by default the README recipe's eighteen seeds) and prints how often a new
 training would clear the baseline + 15 points on each fold and on every fold (:func:`clear_chance`).
 """
 
@@ -198,6 +198,9 @@ BUNDLED_ZOOM = {name: recipe for name, recipe in BUNDLED_EDGE5_OPTIONS.items() i
 #: on, what it showed on the twelve, as a candidate for train's default (the README's recipe: three members)? It did,
 #: by the rule's minimum (2026-12-25): 322 of 360 alone, 972 of 1080 over the eighteen seeds (90.0 %, the README's).
 BUNDLED_ZOOM_FRESH = _bundled_variant("edge5 zoom 0.25 ", seeds=range(12, 18), edge_weight=5.0, zoom=0.25)
+#: The README's recipe since 2026-12-25, train's defaults (one generator with the zoom, as the bundled model), one row
+#: per seed: its eighteen draws, 0 to 11 those it was chosen on, 12 to 17 those drawn after.
+README_SEEDS = {**BUNDLED_ZOOM, **BUNDLED_ZOOM_FRESH}
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -205,7 +208,7 @@ BUNDLED_ZOOM_FRESH = _bundled_variant("edge5 zoom 0.25 ", seeds=range(12, 18), e
 README_SETS = _depth_mask_sets(" depth mask top shallow", annotate=_TOP_SHALLOW,
                                seed_sets=_SEED_SETS + _FRESH_SEED_SETS)
 #: The same six sets with half the region's edge weight (train --edge-weight 5): the README's recipe, train's
-#: defaults, since 2026-12-24, when it gained 11 of 360 images alone over these sets (the bundled recipe 16 of 720).
+#: defaults, from 2026-12-24 to 2026-12-25, when it gained 11 of 360 images alone over these sets (the bundled recipe 16 of 720).
 README_SETS_EDGE5 = _depth_mask_sets(" depth mask top shallow edge5", annotate=_TOP_SHALLOW,
                                      seed_sets=_SEED_SETS + _FRESH_SEED_SETS, edge_weight=5.0)
 #: ... and their runs annotated with a third crop between the two (annotate --scales 0.8,0.9,1): more votes at the sizes
@@ -535,9 +538,10 @@ _LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_ba
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps, BatchNorm's
 #: moving-average statistics (as every row before the ``batchnorm`` ones was trained).
 #: The rows' training options over TrainConfig's: train's defaults when the benchmark began, so a row keeps its meaning
-#: (and its runs) when a default changes. Edge weight 10 was the default until 2026-12-24.
+#: (and its runs) when a default changes. Edge weight 10 was the default until 2026-12-24, no zoom and the span limit
+#: on the whole mask until 2026-12-25.
 BUDGET = dict(steps=2000, save_every=250, ngf=16, ndf=16, batch_size=4, val_images=64, members=1, bn_batches=0,
-              edge_weight=10.0)
+              edge_weight=10.0, zoom=0.0, top_span=False)
 
 
 def read_objects(path=OBJECTS) -> list[dict]:
@@ -991,8 +995,8 @@ def main():
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--recipes", nargs="*", choices=list(RECIPES),
                     help="Default: the README's real-data recipe (pairs' defaults, depth masks, without validation; "
-                         "train's defaults, three members of 1,000 steps), labelled with annotate's defaults (the top, "
-                         "the dent limit); with --reach, its six seed sets.")
+                         "train's defaults, one generator of 1,000 steps, seed 0), labelled with annotate's defaults "
+                         "(the top, the dent limit, the span limit on the top); with --reach, its eighteen seeds.")
     ap.add_argument("--steps", type=int, help="Override the training steps of every recipe.")
     ap.add_argument("--markdown", action="store_true", help="Also print the rows as a Markdown table.")
     ap.add_argument("--no-every-checkpoint", action="store_true",
@@ -1006,9 +1010,9 @@ def main():
                          "new draw would clear the baseline + 15 points on each fold and on all (no training).")
     args = ap.parse_args()
     if args.reach:
-        print_reach(args.out / "results.jsonl", args.recipes or list(README_SETS_EDGE5), read_objects())
+        print_reach(args.out / "results.jsonl", args.recipes or list(README_SEEDS), read_objects())
         return
-    args.recipes = args.recipes or [next(iter(README_SETS_EDGE5))]
+    args.recipes = args.recipes or [next(iter(README_SEEDS))]
     import torch
 
     torch.set_num_threads(2)

@@ -1,22 +1,20 @@
 """``make model``: the generator bundled with the package, made by one seeded recipe.
 
-The recipe (:data:`BUNDLE_RECIPE`, :data:`BUNDLE_TRAIN`) is ``train``'s default
-recipe with one member, not three (the file stays under 10 MB), BatchNorm's
-moving-average statistics (``bn_batches`` 0: over twelve seeds level with
-recomputed ones, 84.8 against 84.5 % on the real-photo benchmark), and training
-crops enlarged at random by up to a further quarter (``zoom`` 0.25: 650 against
-640 of 720 held-out images over twelve seeds), on the pairs of a real Cornell
-folder without a validation split: every image is learned from, and the final
-weights are exported in fp16 with their provenance
+The recipe (:data:`BUNDLE_RECIPE`) is ``train``'s defaults (one generator,
+under 10 MB; BatchNorm's moving-average statistics; training crops enlarged at
+random by up to a further quarter, ``zoom`` 0.25: 650 against 640 of 720
+held-out images over twelve seeds) on the pairs of a real Cornell folder
+without a validation split: every image is learned from, and the final weights
+are exported in fp16 with their provenance
 (:func:`~pix2grasp.generators.pix2pix.bundle.export_generator`). Its pairs'
 object masks are completed by the photos' depth (``pairs``' default since
 2026-12-22), so ``annotate`` completes its masks alike where it finds depth.
 Like every model of ``train``'s defaults it labels with the sizes it draws
-(``refine='none'``). Its span limit judges the object's top where depth shows
-one (``top_span``), so a regular object with depth moves to its top's centroid
-wherever the jaws span that top, and one without depth keeps the generator's
-position where the jaws cannot span its whole mask (see :data:`BUNDLE_TRAIN`).
-Only the weights go into the package, never the images.
+(``refine='none'``), and its span limit judges the object's top where depth
+shows one (``top_span``): a regular object with depth moves to its top's
+centroid wherever the jaws span that top, and one without depth keeps the
+generator's position where the jaws cannot span its whole mask. Only the
+weights go into the package, never the images.
 
 ``pretrain_steps > 0`` first pre-trains the generator on synthetic scenes seen
 by the ``cornell`` camera with the ``photo`` look of real Cornell frames, then
@@ -31,22 +29,12 @@ import time
 from dataclasses import asdict, replace
 from pathlib import Path
 
-__all__ = ["BUNDLE_RECIPE", "BUNDLE_TRAIN", "bundle_config", "make_bundled_model", "recipe_fields"]
+__all__ = ["BUNDLE_RECIPE", "bundle_config", "make_bundled_model", "recipe_fields"]
 
 #: The bundled model's recipe: the real pairs' crop and masks (completed by depth), the training steps, and an
 #: optional synthetic pre-training (its scenes, their seed and look, its steps; ``pretrain_steps`` 0: none).
 BUNDLE_RECIPE = dict(steps=1000, crop_size=200, size=128, depth_mask=True, pretrain_steps=0, scenes=400, scene_seed=11,
                      look="photo")
-#: The bundled model's training options over ``TrainConfig``'s defaults (``train``'s recipe). One generator: three
-#: would pass 10 MB. BatchNorm's moving-average statistics: recomputing them (train's default since 2026-12-20) is
-#: level for this recipe over twelve seeds of the real-photo benchmark (84.5 against 84.8 % alone, ahead on 5 of the
-#: 12), where it gained ensembles 3 points. The span limit judged on the top (``top_span``): over those twelve seeds
-#: Pix2Pix alone scored 624 of 720 against 625 with no limit on photos with depth (the top is a strip the jaws span),
-#: 581 against 542 without depth (a standing box's whole mask is wider than the jaws, and its centroid on the side
-#: face is wrong); the limit on the whole mask, 610 with depth. Training crops enlarged at random by up to a further
-#: quarter (``zoom``, since 2026-12-25): 650 against 640 of 720 alone over twelve seeds, five of them at the
-#: baseline + 15 points on every fold against one.
-BUNDLE_TRAIN = dict(members=1, bn_batches=0, top_span=True, zoom=0.25)
 
 
 def bundle_config(seed: int = 0, steps: int = BUNDLE_RECIPE["steps"]):
@@ -62,7 +50,7 @@ def bundle_config(seed: int = 0, steps: int = BUNDLE_RECIPE["steps"]):
     Returns
     -------
     TrainConfig
-        :data:`BUNDLE_TRAIN` over ``TrainConfig``'s defaults.
+        ``TrainConfig``'s defaults, ``train``'s, with this seed and these steps.
 
     Examples
     --------
@@ -71,7 +59,7 @@ def bundle_config(seed: int = 0, steps: int = BUNDLE_RECIPE["steps"]):
     """
     from .generators.pix2pix.config import TrainConfig
 
-    return TrainConfig(seed=seed, steps=steps, **BUNDLE_TRAIN)
+    return TrainConfig(seed=seed, steps=steps)
 
 
 def recipe_fields(cfg) -> dict:

@@ -286,6 +286,7 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("rank", type=click.Choice(RANKS))
 @_config_option("ema")
 @_config_option("bn_batches", type=click.IntRange(0, None))
+@_config_option("top_span", "--top-span/--no-top-span")
 @_config_option("amp", "--amp/--no-amp")
 @_config_option("seed")
 @_config_option("members")
@@ -303,10 +304,10 @@ def train(ctx, pairs_dir, run, paper, device, resume, **options):
     """Train Pix2Pix on PAIRS into the run folder RUN (checkpoints, metrics, best.pt).
 
     The defaults are TrainConfig's (pix2grasp.generators.pix2pix.config): the recipe
-    that won on real photographs (benchmarks/real_photos.py), three runs with seeds
-    SEED, SEED + 1, SEED + 2 into RUN/member_0..2 that `annotate -m RUN` lets vote;
-    --paper gives the paper's recipe at its scale (ngf 64, batch 1, 100K steps and
-    one run, into RUN, unless given).
+    that won on real photographs (benchmarks/real_photos.py), one run into RUN, as
+    `make model` trains the bundled model; --members K trains K runs with seeds SEED,
+    SEED + 1, ... into RUN/member_0.. that `annotate -m RUN` lets vote; --paper gives
+    the paper's recipe at its scale (ngf 64, batch 1, 100K steps, unless given).
     """
     from click.core import ParameterSource
 
@@ -462,7 +463,8 @@ def extract(generated, out, inputs, thickness, filled, problems):
 @click.option("--top-span/--no-top-span", default=None,
               help="With --translate-to top, the span limit judges the width of the object's top, where the label "
                    "lands, not of its whole mask: a box lying on its side moves to its top however wide its side. "
-                   "Default: the model's own (`pix2grasp info`): on for the bundled model, off for train's.")
+                   "Default: the model's own (`pix2grasp info`, train --top-span): on for train's defaults and the "
+                   "bundled model.")
 @click.option("--max-concavity", type=click.FloatRange(0.0, None), default=MAX_CONCAVITY, show_default=True,
               help="Px: with --route auto, an object below the solidity limit whose outline dents no deeper than this "
                    "counts as solid (a thin object's ragged edge dents it 2-4 px; a U or a handle, tens). 0: solidity "

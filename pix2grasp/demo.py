@@ -159,11 +159,11 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
                                               test_fraction=0.15, seed=cfg.seed, problems=quiet,
                                               progress=progress))
     if checkpoint is None:
-        # One run, not train's three members: the demo is timed to finish within 10 minutes on 2 cores. BatchNorm's
-        # moving-average statistics (bn_batches 0): the demo's figures in the README were measured with them.
+        # No zoom and the span limit on the whole mask: train's defaults since 2026-12-25, chosen on real photos, not
+        # on these scenes, where the README's demo figures were measured without them.
         tcfg = TrainConfig(steps=cfg.steps, save_every=cfg.save_every, patch=70, ngf=cfg.ngf, ndf=cfg.ndf,
-                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed, refine="fixed", members=1,
-                           bn_batches=0)
+                           batch_size=cfg.batch_size, val_images=64, seed=cfg.seed, refine="fixed", zoom=0.0,
+                           top_span=False)
         stage("train", lambda: train(out / "pairs", out / "run", tcfg, device="auto", resume=True,
                                      score_fn=grasp_scores, progress=progress))
         checkpoint = out / "run" / "best.pt"

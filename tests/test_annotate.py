@@ -404,7 +404,7 @@ def test_the_bundled_model_is_what_it_says_and_annotate_uses_it(tiny_scenes, tmp
     assert weights_digest(state["generator"]) == p["weights_sha256"]  # the weights are the ones recorded
     assert {"data", "steps", "recipe", "package_version", "command"} <= set(p)
     bundled = TrainConfig.from_dict(state["config"])
-    # The shipped file is what `make model` makes now: trained with BUNDLE_TRAIN over train's defaults.
+    # The shipped file is what `make model` makes now: trained with train's defaults.
     assert recipe_fields(bundled) == recipe_fields(bundle_config())
     assert bundled.refine == "none"  # sizes as drawn: best on real photos
     assert bundled.depth_mask  # trained on pairs of pairs' default, so annotate completes its masks by depth alike

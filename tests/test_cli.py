@@ -79,7 +79,7 @@ def test_train_options_are_the_configs_defaults():
 
 @pytest.fixture(scope="module")
 def pipeline(tmp_path_factory):
-    """scenes -> pairs -> train (2 steps; the default three members) through the command line, once."""
+    """scenes -> pairs -> train (2 steps; the default recipe, one run) through the command line, once."""
     d = tmp_path_factory.mktemp("cli")
     out = _ok(["scenes", d / "scenes", "--count", 4, "--seed", 2, "--camera", "anukul", "--check"])
     assert "4 images" in out and "segment crosses object" in out
@@ -88,17 +88,15 @@ def pipeline(tmp_path_factory):
     assert "pairs: train" in out
     out = _ok(["train", d / "pairs", d / "run", "--steps", 2, "--save-every", 2, "--ngf", 4, "--ndf", 4,
                "--patch", 16, "--batch-size", 2, "--val-views", 1])
-    assert out.count("trained to step 2") == 3 and f"-m {d / 'run'}" in out
+    assert out.count("trained to step 2") == 1 and f"-> {d / 'run'}" in out
     return d
 
 
 def test_scenes_pairs_and_train_commands(pipeline):
-    # The default recipe is three runs, seeds 0, 1, 2, each an ordinary run folder of its own.
-    configs = [json.loads((pipeline / "run" / f"member_{k}" / "config.json").read_text()) for k in range(3)]
-    assert [(c["seed"], c["members"]) for c in configs] == [(0, 1), (1, 1), (2, 1)]
-    assert all(c["head"] == "region" and c["lambda_l1"] == 1000.0 and c["steps"] == 2 for c in configs)
-    assert all((pipeline / "run" / f"member_{k}" / "best.pt").is_file() for k in range(3))
-    assert not (pipeline / "run" / "best.pt").exists()
+    # The default recipe is one run into RUN itself, as `make model` trains the bundled model.
+    c = json.loads((pipeline / "run" / "config.json").read_text())
+    assert (c["seed"], c["members"], c["head"], c["lambda_l1"], c["steps"], c["zoom"]) == (0, 1, "region", 1000.0, 2, 0.25)
+    assert (pipeline / "run" / "best.pt").is_file() and not list((pipeline / "run").glob("member_*"))
     assert pq.read_table(pipeline / "pairs" / "pairs.parquet").num_rows > 0
 
 
@@ -108,7 +106,8 @@ def test_paper_and_a_contradicting_flag_is_an_error(pipeline, tmp_path):
     out = _ok(["train", pipeline / "pairs", tmp_path / "p", "--paper", "--head", "image", "--steps", 1,
                "--save-every", 1, "--ngf", 4, "--ndf", 4, "--patch", 1, "--val-views", 1])
     assert "trained to step 1" in out
-    assert json.loads((tmp_path / "p" / "config.json").read_text())["lambda_l1"] == 100.0  # one run, in RUN itself
+    c = json.loads((tmp_path / "p" / "config.json").read_text())  # one run, in RUN itself
+    assert (c["lambda_l1"], c["zoom"], c["top_span"]) == (100.0, 0.0, False)  # no zoom, the whole mask: the paper's
 
 
 def test_annotate_calibrate_and_check_commands(pipeline, tmp_path):
@@ -123,27 +122,29 @@ def test_annotate_calibrate_and_check_commands(pipeline, tmp_path):
     assert checked and int(checked.group(1)) >= 4 and (tmp_path / "check" / "report.html").is_file()
 
 
-def test_training_without_validation_pairs_says_best_is_the_final_weights(pipeline, tmp_path):
+def test_an_ensemble_without_validation_pairs_says_best_is_the_final_weights(pipeline, tmp_path):
     _ok(["pairs", pipeline / "scenes", tmp_path / "pairs", "--size", 64, "--crop-size", 200, "--split", "object",
          "--val-fraction", 0])
     out = _ok(["train", tmp_path / "pairs", tmp_path / "run", "--steps", 4, "--save-every", 2, "--ngf", 4, "--ndf", 4,
-               "--patch", 16, "--batch-size", 2, "--members", 1])
-    assert "no validation pairs: best.pt is the final weights, step 4" in out
-    assert "validation at this step: none" in _ok(["info", tmp_path / "run" / "best.pt"])
+               "--patch", 16, "--batch-size", 2, "--members", 2])
+    assert out.count("no validation pairs: best.pt is the final weights, step 4") == 2
+    assert f"`pix2grasp annotate IMAGES OUT -m {tmp_path / 'run'}` lets its 2 members vote" in out
+    assert "validation at this step: none" in _ok(["info", tmp_path / "run" / "member_1" / "best.pt"])
+    # The run folder of an ensemble: each member in turn, seeds 0 and 1.
+    out = _ok(["info", tmp_path / "run"])
+    assert out.count("sha256 ") == 2 and all(f"seed {k}\n" in out for k in range(2))
 
 
 def test_info_says_what_a_checkpoint_is(pipeline):
     import hashlib
 
-    best = pipeline / "run" / "member_1" / "best.pt"
+    best = pipeline / "run" / "best.pt"
     out = _ok(["info", best])
     assert "step 2" in out and "head region" in out and hashlib.sha256(best.read_bytes()).hexdigest() in out
     s = json.loads(_ok(["info", best, "--json"]).splitlines()[0])
-    assert s["config"]["lambda_l1"] == 1000.0 and s["parameters"] > 0 and s["config"]["seed"] == 1
-    assert f"widest openings {s['config']['opening_p95']:.1f} px (the span limit)" in out
+    assert s["config"]["lambda_l1"] == 1000.0 and s["parameters"] > 0 and s["config"]["seed"] == 0
+    # train's default since 2026-12-25: the span limit judged on the object's top where depth shows one.
+    assert f"widest openings {s['config']['opening_p95']:.1f} px (the span limit, judged on the top where depth" in out
     assert f"trained on: {s['platform']} (the seed repeats these weights on this platform only)" in out
-    # The run folder of an ensemble: each member in turn.
-    out = _ok(["info", pipeline / "run"])
-    assert out.count("sha256 ") == 3 and all(f"seed {k}\n" in out for k in range(3))
     r = CliRunner().invoke(main, ["info", str(pipeline / "pairs" / "pairs.parquet")])
     assert r.exit_code == 1 and "not a readable checkpoint" in r.output

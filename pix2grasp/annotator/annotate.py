@@ -495,10 +495,11 @@ def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scale
         With ``translate_to='top'``, the span limit judges the width of the
         object's top rather than of its whole mask (:func:`label_image`); on an
         image without depth there is no top, and the whole mask is judged.
-        Default: the model's own (``TrainConfig.top_span``): on for the bundled
-        model (over twelve seeds of its recipe on the real-photo benchmark,
-        Pix2Pix alone 624 of 720 against 625 with no span limit on photos with
-        depth, 581 against 542 without depth), off for ``train``'s.
+        Default: the model's own (``TrainConfig.top_span``): on for ``train``'s
+        defaults and the bundled model (over twelve seeds of its recipe on the
+        real-photo benchmark, Pix2Pix alone 624 of 720 against 625 with no span
+        limit on photos with depth, 581 against 542 without depth), off for
+        models trained before 2026-12-25 and ``--paper``'s.
     max_concavity : float, optional
         Px of each image: with ``route_mode='auto'``, an object whose mask
         falls below the solidity limit but whose outline dents no deeper

@@ -5,19 +5,21 @@ of ``benchmarks/real_photos.py`` (object-wise cross-validation on real
 Cornell photographs) at CPU scale: the region head (the rectangle's region,
 drawn as its outline), the object mask as a fourth input channel, extra L1
 weight on the rectangle's pixels, the best-of-6 L1 loss and L1 x 1000, with
-a small generator (ngf 16, ndf 16), batches of 4 and 1,000 steps, and the
+a small generator (ngf 16, ndf 16), batches of 4 and 1,000 steps, training
+crops enlarged at random by up to a further quarter (``zoom``), the
 rectangles' sizes as the generator draws them (``refine='none'``), and the
 views' five best-supported rectangles ordered by a ranker learned from the
 training labels (``rank='learned'``, :mod:`pix2grasp.datasets.ranking`);
-three such runs with consecutive seeds whose outputs vote together
-(``members=3``, :meth:`TrainConfig.member_configs`), each checkpoint with
-BatchNorm statistics recomputed for its own weights (``bn_batches=100``).
+one run (``members=1``; more vote together, :meth:`TrainConfig.member_configs`)
+with BatchNorm's moving-average statistics (``bn_batches=0``), whose span
+limit judges the object's top where depth shows one (``top_span``). It is
+also the bundled model's recipe (``make model``).
 ``TrainConfig.paper()`` is the paper's exact recipe (``train --paper``): the
 U-Net's own image output, RGB input, plain L1 x 100 against one target,
 sizes fixed to the training medians, the best-supported rectangle first
 (:data:`PAPER`, the fields an explicit flag must not contradict), at the
 paper's scale (:data:`PAPER_SCALE`: ngf 64, batch 1, 100K steps, one run, BatchNorm's
-moving averages, which explicit flags may change). ``HEADS`` are the
+moving averages, no zoom, the span limit on the whole mask, which explicit flags may change). ``HEADS`` are the
 generator outputs to choose from, ``RANKS`` the orders of a model's labels.
 
 Each field's ``metadata['help']`` is the help text of its ``train`` option.
@@ -30,7 +32,7 @@ from dataclasses import dataclass, field, fields, replace
 
 from ...datasets.drawing import RectangleStyle
 
-__all__ = ["HEADS", "PAIRS_FIELDS", "PAPER", "PAPER_SCALE", "RANKS", "RECIPE_FIELDS", "REFINES", "SCALES",
+__all__ = ["HEADS", "PAIRS_FIELDS", "PAPER", "PAPER_SCALE", "PREDATES", "RANKS", "RECIPE_FIELDS", "REFINES", "SCALES",
            "TrainConfig"]
 
 HEADS = ("image", "layer", "region")
@@ -50,9 +52,13 @@ PAPER = {"head": "image", "mask_channel": False, "edge_weight": 0.0, "moment_wei
 #: jitter enlarges each crop by ``1 + jitter`` before cutting the network's window, so training shows objects as a
 #: crop of ``crop_size / (1 + jitter)`` (0.895 of it by default) would: these two crops bracket that scale.
 SCALES = (0.8, 1.0)
-#: The paper's scale and statistics: what ``--paper`` sets unless a flag says otherwise.
+#: The paper's scale, statistics and augmentation, and its span limit on the whole mask: what ``--paper`` sets unless
+#: a flag says otherwise.
 PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1, "members": 1,
-               "bn_batches": 0}
+               "bn_batches": 0, "zoom": 0.0, "top_span": False}
+#: What a field reads as in a record made before it existed (:meth:`TrainConfig.from_dict`), where that is not its
+#: default now: the zoom and the span limit on the top became defaults on 2026-12-25, after runs without them.
+PREDATES = {"zoom": 0.0, "top_span": False}
 
 
 def _opt(default, help: str, **kw):
@@ -104,7 +110,7 @@ class TrainConfig:
     best_of: int = _opt(6, "L1 against the nearest of up to K positives of the image (0: the pair's own only).")
     label_smoothing: float = _opt(0.0, "Real label for D is 1 - this.")
     jitter: float = _opt(30 / 256, "Random shift of the crop, as a share of its side.")
-    zoom: float = _opt(0.0, "Random enlargement of each training crop on top of the jitter's, up to this share "
+    zoom: float = _opt(0.25, "Random enlargement of each training crop on top of the jitter's, up to this share "
                             "(uniform), so objects are seen at a range of sizes. 0: off.")
     colour: float = _opt(0.0, "Random colours of each training crop of this strength s: brightness, contrast and "
                               "saturation scaled by U(1 - s, 1 + s), the hue turned by up to s x 180 deg; the "
@@ -125,13 +131,13 @@ class TrainConfig:
                                 "best-supported first: the paper's).")
     ema: float = _opt(0.0, "Decay per step of a moving average of the generator's weights (e.g. 0.998: about "
                            "the last 500 steps); validation, best.pt and annotate use the average. 0: off.")
-    bn_batches: int = _opt(100, "At each save, the generator's BatchNorm statistics are recomputed as a plain mean "
+    bn_batches: int = _opt(0, "At each save, the generator's BatchNorm statistics are recomputed as a plain mean "
                                 "over this many batches of augmented training pairs (dropout on, as in training), "
                                 "so that they belong to the saved weights, not to a moving average of the last "
-                                "few dozen batches; the weights being trained are untouched. 0: keep the "
-                                "moving average (the paper's).")
+                                "few dozen batches; the weights being trained are untouched (on real photos "
+                                "it helped three voting members, not one run). 0: keep the moving average (the paper's).")
     seed: int = _opt(0, "Seed of the weights, batches and augmentation.")
-    members: int = _opt(3, "Runs trained one after another on the same pairs with seeds seed, seed + 1, ..., each "
+    members: int = _opt(1, "Runs trained one after another on the same pairs with seeds seed, seed + 1, ..., each "
                            "into RUN/member_K with its own best.pt; `annotate -m RUN` lets them all vote. "
                            "1: one run, into RUN itself.")
     member_splits: bool = _opt(False, "Every member after the first draws its own validation objects from the "
@@ -160,9 +166,9 @@ class TrainConfig:
     translate_to: str = _opt("top", "Where annotate moves a translated label by default (from the pairs): 'top' where "
                                     "more of the training labels stay right moved to the object's top than to its "
                                     "centroid (a camera looking down), else 'centroid' (one at 45 deg).")
-    top_span: bool = _opt(False, "Annotate's span limit judges the object's top where depth shows one, the whole "
-                                 "mask where not (annotate --top-span), by default: the bundled model's (make model); "
-                                 "off for train's.")
+    top_span: bool = _opt(True, "The default of annotate --top-span for this model: its span limit judges the "
+                                "object's top where depth shows one, the whole mask where not. Off: the whole mask "
+                                "always.")
 
     @classmethod
     def paper(cls, **kw) -> "TrainConfig":
@@ -171,9 +177,20 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
-        """A config from a checkpoint's or ``config.json``'s dict; unknown keys are ignored."""
+        """A config from a checkpoint's or ``config.json``'s dict; unknown keys are ignored.
+
+        A field the dict lacks (a record made before the field existed) reads as
+        :data:`PREDATES` says where the default has changed since, else as its default:
+        the value such runs were trained and labelled with.
+
+        Examples
+        --------
+        >>> old = TrainConfig.from_dict({"head": "region", "edge_weight": 10.0})
+        >>> old.zoom, old.top_span, old.edge_weight, TrainConfig().zoom
+        (0.0, False, 10.0, 0.25)
+        """
         names = {f.name for f in fields(cls)}
-        return cls(**{k: v for k, v in d.items() if k in names})
+        return cls(**{**PREDATES, **{k: v for k, v in d.items() if k in names}})
 
     @classmethod
     def help(cls, name: str) -> str:
@@ -202,9 +219,9 @@ class TrainConfig:
 
         Examples
         --------
-        >>> [(c.seed, c.members) for c in TrainConfig(seed=5).member_configs()]
+        >>> [(c.seed, c.members) for c in TrainConfig(seed=5, members=3).member_configs()]
         [(5, 1), (6, 1), (7, 1)]
-        >>> [c.val_seed for c in TrainConfig(member_splits=True).member_configs()]
+        >>> [c.val_seed for c in TrainConfig(members=3, member_splits=True).member_configs()]
         [-1, 1, 2]
         """
         if self.members < 1:

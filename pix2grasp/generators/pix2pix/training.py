@@ -472,7 +472,7 @@ _RESUMABLE_CHANGES = ("steps", "save_every")
 def _recipe_changes(saved: dict, cfg: TrainConfig) -> list[str]:
     """The options in which ``cfg`` differs from a checkpoint's ``saved`` config, as ``'name saved -> new'``.
 
-    An option the checkpoint predates counts at its default, the value runs trained with before it existed
+    An option the checkpoint predates counts at the value runs trained with before it existed
     (:meth:`TrainConfig.from_dict`, as a checkpoint is read).
 
     Parameters
