@@ -111,7 +111,7 @@ class TrainConfig:
     label_smoothing: float = _opt(0.0, "Real label for D is 1 - this.")
     jitter: float = _opt(30 / 256, "Random shift of the crop, as a share of its side.")
     zoom: float = _opt(0.25, "Random enlargement of each training crop on top of the jitter's, up to this share "
-                            "(uniform), so objects are seen at a range of sizes. 0: off.")
+                             "(uniform), so objects are seen at a range of sizes. 0: off.")
     colour: float = _opt(0.0, "Random colours of each training crop of this strength s: brightness, contrast and "
                               "saturation scaled by U(1 - s, 1 + s), the hue turned by up to s x 180 deg; the "
                               "mask and the rectangles stay. 0: off.")
@@ -132,10 +132,11 @@ class TrainConfig:
     ema: float = _opt(0.0, "Decay per step of a moving average of the generator's weights (e.g. 0.998: about "
                            "the last 500 steps); validation, best.pt and annotate use the average. 0: off.")
     bn_batches: int = _opt(0, "At each save, the generator's BatchNorm statistics are recomputed as a plain mean "
-                                "over this many batches of augmented training pairs (dropout on, as in training), "
-                                "so that they belong to the saved weights, not to a moving average of the last "
-                                "few dozen batches; the weights being trained are untouched (on real photos "
-                                "it helped three voting members, not one run). 0: keep the moving average (the paper's).")
+                              "over this many batches of augmented training pairs (dropout on, as in training), "
+                              "so that they belong to the saved weights, not to a moving average of the last "
+                              "few dozen batches; the weights being trained are untouched (on real photos it "
+                              "helped three voting members, not one run). 0: keep the moving average (the "
+                              "paper's).")
     seed: int = _opt(0, "Seed of the weights, batches and augmentation.")
     members: int = _opt(1, "Runs trained one after another on the same pairs with seeds seed, seed + 1, ..., each "
                            "into RUN/member_K with its own best.pt; `annotate -m RUN` lets them all vote. "
