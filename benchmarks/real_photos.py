@@ -192,15 +192,12 @@ _EDGE5_TRAIN_OPTIONS = {"l1 100 ": dict(lambda_l1=100.0), "l1 3000 ": dict(lambd
                         "ema 0.995 ": dict(ema=0.995), "zoom 0.25 ": dict(zoom=0.25)}
 BUNDLED_EDGE5_OPTIONS = {name: recipe for option, train in _EDGE5_TRAIN_OPTIONS.items()
                          for name, recipe in _bundled_variant(f"edge5 {option}", edge_weight=5.0, **train).items()}
-#: The bundled model's recipe since 2026-12-25, edge weight 5 and the zoom: its twelve seeds' rows of those above.
-BUNDLED_ZOOM = {name: recipe for name, recipe in BUNDLED_EDGE5_OPTIONS.items() if " edge5 zoom 0.25 " in name}
-#: ... and its seeds 12 to 17, drawn after it was shipped: does one generator of it hold, on seeds no choice was made
-#: on, what it showed on the twelve, as a candidate for train's default (the README's recipe: three members)? It did,
-#: by the rule's minimum (2026-12-25): 322 of 360 alone, 972 of 1080 over the eighteen seeds (90.0 %, the README's).
-BUNDLED_ZOOM_FRESH = _bundled_variant("edge5 zoom 0.25 ", seeds=range(12, 18), edge_weight=5.0, zoom=0.25)
 #: The README's recipe since 2026-12-25, train's defaults (one generator with the zoom, as the bundled model), one row
-#: per seed: its eighteen draws, 0 to 11 those it was chosen on, 12 to 17 those drawn after.
-README_SEEDS = {**BUNDLED_ZOOM, **BUNDLED_ZOOM_FRESH}
+#: per seed: its eighteen draws, 0 to 11 those it was chosen on (rows of the options above), 12 to 17 those drawn after.
+#: Seeds 12 to 17 asked whether one generator of it holds, on seeds no choice was made on, what it showed on the
+#: twelve, as a candidate for train's default (then three members). It did, by the rule's minimum (2026-12-25): 322 of
+#: 360 alone, 972 of 1080 over the eighteen seeds (90.0 %, the three members').
+README_SEEDS = _bundled_variant("edge5 zoom 0.25 ", seeds=range(18), edge_weight=5.0, zoom=0.25)
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -435,7 +432,7 @@ RECIPES = {
     **BUNDLED_EDGE3,
     **BUNDLED_EDGE7,
     **BUNDLED_EDGE5_OPTIONS,
-    **BUNDLED_ZOOM_FRESH,
+    **README_SEEDS,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
@@ -509,7 +506,7 @@ RECIPES = {
     # 2026-12-25 with the zoom too.
     **{f"{name} photos without depth": _without_depth(recipe)
        for name, recipe in {**README_SETS, **BUNDLED_SEEDS, **README_SETS_EDGE5, **BUNDLED_EDGE5,
-                            **BUNDLED_ZOOM, **BUNDLED_ZOOM_FRESH}.items()},
+                            **README_SEEDS}.items()},
     # The README's recipe's members at edge 5 and at edge 10 voting together (six generators), on the three sets whose
     # edge-10 runs are cached: does a vote across edge weights keep what each gets right? Information only (2026-12-24:
     # asked after seeing two images each edge weight gets wrong on every set).
@@ -532,9 +529,6 @@ RECIPES = {
     # Four stochastic generations (dropout on) per view vote with the eight views (annotate --samples 4).
     "region sizes-as-drawn samples4": dict(pairs=_PAIRS, train=dict(head="region"), annotate=dict(samples=4)),
 }
-#: Train options added after runs were cached, each at its value that trains as those runs did.
-_LATER_OPTIONS = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0, "colour": 0.0,
-                  "depth_mask": False, "translate_to": "top", "top_span": False, "tilt": 0.0}
 #: The budget every recipe trains with, unless it sets its own: one run (``members``) of 2,000 steps, BatchNorm's
 #: moving-average statistics (as every row before the ``batchnorm`` ones was trained).
 #: The rows' training options over TrainConfig's: train's defaults when the benchmark began, so a row keeps its meaning
@@ -738,7 +732,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     from pix2grasp.annotator.scoring import grasp_scores
     from pix2grasp.datasets.convert import evaluate
     from pix2grasp.datasets.problems import Problems
-    from pix2grasp.generators.pix2pix.config import TrainConfig
+    from pix2grasp.generators.pix2pix.config import PREDATES, TrainConfig
     from pix2grasp.generators.pix2pix.pairs import make_pairs
     from pix2grasp.generators.pix2pix.training import load_checkpoint, train
 
@@ -776,8 +770,8 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     runs, seconds, inits = [], 0.0, set()
     for k, cfg in enumerate(members):
         # The whole config, defaults too: a run made under other defaults is not reused. An option added later, at
-        # the value that trains as runs did before it existed, is left out and keeps their digests.
-        config = {key: v for key, v in asdict(cfg).items() if key not in _LATER_OPTIONS or _LATER_OPTIONS[key] != v}
+        # the value that trains as runs did before it existed (PREDATES), is left out and keeps their digests.
+        config = {key: v for key, v in asdict(cfg).items() if key not in PREDATES or PREDATES[key] != v}
         trained_as = json.dumps([p, config, recipe.get("pretrain")], sort_keys=True)
         run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
         if "pretrain" in recipe:

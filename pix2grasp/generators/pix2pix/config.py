@@ -56,9 +56,12 @@ SCALES = (0.8, 1.0)
 #: a flag says otherwise.
 PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batch_size": 1, "members": 1,
                "bn_batches": 0, "zoom": 0.0, "top_span": False}
-#: What a field reads as in a record made before it existed (:meth:`TrainConfig.from_dict`), where that is not its
-#: default now: the zoom and the span limit on the top became defaults on 2026-12-25, after runs without them.
-PREDATES = {"zoom": 0.0, "top_span": False}
+#: The fields added after runs were first recorded, each at the value that trains and labels as those runs did: what
+#: a record without the field reads as (:meth:`TrainConfig.from_dict`), and what a run digest leaves out
+#: (``benchmarks/real_photos.py``). The zoom and the span limit on the top differ from their defaults: those became
+#: defaults on 2026-12-25, after runs without them.
+PREDATES = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0, "colour": 0.0, "depth_mask": False,
+            "translate_to": "top", "top_span": False, "tilt": 0.0}
 
 
 def _opt(default, help: str, **kw):
@@ -181,8 +184,8 @@ class TrainConfig:
         """A config from a checkpoint's or ``config.json``'s dict; unknown keys are ignored.
 
         A field the dict lacks (a record made before the field existed) reads as
-        :data:`PREDATES` says where the default has changed since, else as its default:
-        the value such runs were trained and labelled with.
+        :data:`PREDATES` says where it names the field, else as its default: the
+        value such runs were trained and labelled with.
 
         Examples
         --------
