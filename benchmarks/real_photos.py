@@ -148,7 +148,7 @@ BUNDLED_SEEDS = {f"region sizes-as-drawn 1000 steps no validation seed{k} scales
 _BUNDLED_AS_SHIPPED = _BUNDLED_OPTIONS[" top span"]
 
 
-def _bundled_variant(before: str, after: str = "", steps: int = 1000, seeds: range = range(12), **train) -> dict:
+def _bundled_variant(before: str, after: str = "", steps: int = 1000, seeds=range(12), **train) -> dict:
     """The bundled recipe as shipped (the top span), with ``train``'s options changed, one row per seed of ``seeds``
     (0 to 11 unless asked): row names ``region sizes-as-drawn {before}{steps} steps no validation {after}seed<k> ...``."""
     return {f"region sizes-as-drawn {before}{steps} steps no validation {after}seed{k} scales 0.8,1 support 1 top span "
@@ -198,6 +198,12 @@ BUNDLED_EDGE5_OPTIONS = {name: recipe for option, train in _EDGE5_TRAIN_OPTIONS.
 #: twelve, as a candidate for train's default (then three members). It did, by the rule's minimum (2026-12-25): 322 of
 #: 360 alone, 972 of 1080 over the eighteen seeds (90.0 %, the three members').
 README_SEEDS = _bundled_variant("edge5 zoom 0.25 ", seeds=range(18), edge_weight=5.0, zoom=0.25)
+#: The same recipe as three members that vote (train --members 3 --seed k: the runs of seeds k, k + 1, k + 2 above, so
+#: these rows train nothing where those are cached), one row per triple. On 2026-12-25 (AVX2 machine) triples 0-2 and
+#: 3-5 were scored from seeds 0-7's runs; 8-10 and 11-13, fresh, tested a rule written before their seeds trained (make
+#: three members train's default), which 8-10 failed on fold 0; 14-16 came after, information only.
+README_TRIPLES = _bundled_variant("edge5 zoom 0.25 ", "3 members ", seeds=(0, 3, 8, 11, 14), members=3,
+                                  edge_weight=5.0, zoom=0.25)
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -433,6 +439,7 @@ RECIPES = {
     **BUNDLED_EDGE7,
     **BUNDLED_EDGE5_OPTIONS,
     **README_SEEDS,
+    **README_TRIPLES,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
@@ -506,7 +513,7 @@ RECIPES = {
     # 2026-12-25 with the zoom too.
     **{f"{name} photos without depth": _without_depth(recipe)
        for name, recipe in {**README_SETS, **BUNDLED_SEEDS, **README_SETS_EDGE5, **BUNDLED_EDGE5,
-                            **README_SEEDS}.items()},
+                            **README_SEEDS, **README_TRIPLES}.items()},
     # The README's recipe's members at edge 5 and at edge 10 voting together (six generators), on the three sets whose
     # edge-10 runs are cached: does a vote across edge weights keep what each gets right? Information only (2026-12-24:
     # asked after seeing two images each edge weight gets wrong on every set).
