@@ -148,7 +148,8 @@ BUNDLED_SEEDS = {f"region sizes-as-drawn 1000 steps no validation seed{k} scales
 _BUNDLED_AS_SHIPPED = _BUNDLED_OPTIONS[" top span"]
 
 
-def _bundled_variant(before: str, after: str = "", steps: int = 1000, seeds: range | tuple = range(12), **train) -> dict:
+def _bundled_variant(before: str, after: str = "", steps: int = 1000, seeds: range | tuple = range(12),
+                     **train) -> dict:
     """The bundled recipe as shipped (the top span), with ``train``'s options changed, one row per seed of ``seeds``
     (0 to 11 unless asked): row names ``region sizes-as-drawn {before}{steps} steps no validation {after}seed<k> ...``."""
     return {f"region sizes-as-drawn {before}{steps} steps no validation {after}seed{k} scales 0.8,1 support 1 top span "
