@@ -193,18 +193,20 @@ _EDGE5_TRAIN_OPTIONS = {"l1 100 ": dict(lambda_l1=100.0), "l1 3000 ": dict(lambd
                         "ema 0.995 ": dict(ema=0.995), "zoom 0.25 ": dict(zoom=0.25)}
 BUNDLED_EDGE5_OPTIONS = {name: recipe for option, train in _EDGE5_TRAIN_OPTIONS.items()
                          for name, recipe in _bundled_variant(f"edge5 {option}", edge_weight=5.0, **train).items()}
+#: What the README's recipe trains with over the bundled recipe of 2026-12-24, and what its rows' names add for it:
+#: one place, so that its single rows and its triples train alike and share their runs.
+_README_NAME, _README_TRAIN = "edge5 zoom 0.25 ", dict(edge_weight=5.0, zoom=0.25)
 #: The README's recipe since 2026-12-25, train's defaults (one generator with the zoom, as the bundled model), one row
 #: per seed: its eighteen draws, 0 to 11 those it was chosen on (rows of the options above), 12 to 17 those drawn after.
 #: Seeds 12 to 17 asked whether one generator of it holds, on seeds no choice was made on, what it showed on the
 #: twelve, as a candidate for train's default (then three members). It did, by the rule's minimum (2026-12-25): 322 of
 #: 360 alone, 972 of 1080 over the eighteen seeds (90.0 %, the three members').
-README_SEEDS = _bundled_variant("edge5 zoom 0.25 ", seeds=range(18), edge_weight=5.0, zoom=0.25)
+README_SEEDS = _bundled_variant(_README_NAME, seeds=range(18), **_README_TRAIN)
 #: The same recipe as three members that vote (train --members 3 --seed k: the runs of seeds k, k + 1, k + 2 above, so
 #: these rows train nothing where those are cached), one row per triple. On 2026-12-25 (AVX2 machine) triples 0-2 and
 #: 3-5 were scored from seeds 0-7's runs; 8-10 and 11-13, fresh, tested a rule written before their seeds trained (make
 #: three members train's default), which 8-10 failed on fold 0; 14-16 came after, information only.
-README_TRIPLES = _bundled_variant("edge5 zoom 0.25 ", "3 members ", seeds=(0, 3, 8, 11, 14), members=3,
-                                  edge_weight=5.0, zoom=0.25)
+README_TRIPLES = _bundled_variant(_README_NAME, "3 members ", seeds=(0, 3, 8, 11, 14), members=3, **_README_TRAIN)
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
