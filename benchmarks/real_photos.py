@@ -52,7 +52,11 @@ Run (one torch job at a time on a 2-core machine):
 Results are appended to ``OUT/results.jsonl``; a rerun skips finished folds (``--rescore`` labels and scores
 them again from their cached runs, for columns or code added since). ``--reach`` trains nothing: it takes finished
 rows as draws of one recipe (by default the README recipe's eighteen seeds) and prints how often a new
-training would clear the baseline + 15 points on each fold and on every fold (:func:`clear_chance`).
+training would clear the baseline + 15 points on each fold and on every fold (:func:`clear_chance`); with
+``--members K ...`` also of groups of K of those rows' runs voting together, labelled again but not trained
+(:func:`vote_draws`), which is what ``train --members K`` would reach:
+
+    python benchmarks/real_photos.py --data DATA --out /tmp/real --reach --recipes ROW... --members 3 6
 """
 
 from __future__ import annotations
@@ -729,6 +733,22 @@ def prune_saves(run: Path) -> None:
         saved.unlink()
 
 
+def annotate_options(recipe: dict) -> dict:
+    """The ``annotate`` options a recipe's rows are labelled with, the route and the fallback aside."""
+    # One crop of the training side, the ranker alone, no span limit, no seat, the centroid and solidity alone unless
+    # a recipe names them: every row measured before annotate's defaults became two crops, the votes beside the ranker
+    # (2026-12-17), the span limit and the seat on the object (2026-12-18), the top and the dent limit (2026-12-22)
+    # was scored so.
+    return {"scales": (1.0,), "support_weight": 0.0, "span_limit": False, "seat": False,
+            "translate_to": "centroid", "top_span": False, "max_concavity": None, **recipe.get("annotate", {})}
+
+
+def scored_model(recipe: dict) -> str:
+    """The checkpoint of each run that a recipe's rows score: the final weights where it trains without validation."""
+    # Named, not left to best.pt: runs trained before a18c62e kept best.pt at their first save without validation.
+    return "best.pt" if recipe["pairs"].get("val_fraction", 0.2) else "latest.pt"
+
+
 def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict], fold: str,
              every_checkpoint: bool = True) -> dict:
     """Train on the other folds, annotate and score the held-out one.
@@ -804,8 +824,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     # A pre-training the members share was trained once: its minutes count once.
     seconds += sum(_train_seconds(Path(init).parent) for init in inits if init)
     latest = [r / "latest.pt" for r in runs]
-    # Named, not left to best.pt: runs trained before a18c62e kept best.pt at their first save without validation.
-    model = [r / "best.pt" for r in runs] if val_fraction else latest
+    model = [r / scored_model(recipe) for r in runs]
     best = load_checkpoint(model[0])
     if recipe.get("refit"):
         # Train again on all the fold's training objects, the validation ones too; the step validation chose.
@@ -818,12 +837,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
            "train_minutes": round(seconds / 60, 1), "best_step": int(best["step"]),
            # a seed trains to the same weights only on the same platform; None: trained before it was recorded
            "platform": load_checkpoint(Path(runs[0]) / "latest.pt").get("platform")}
-    # One crop of the training side, the ranker alone, no span limit, no seat, the centroid and solidity alone unless
-    # a recipe names them: every row measured before annotate's defaults became two crops, the votes beside the ranker
-    # (2026-12-17), the span limit and the seat on the object (2026-12-18), the top and the dent limit (2026-12-22)
-    # was scored so.
-    options = {"scales": (1.0,), "support_weight": 0.0, "span_limit": False, "seat": False,
-               "translate_to": "centroid", "top_span": False, "max_concavity": None, **recipe.get("annotate", {})}
+    options = annotate_options(recipe)
     # The baseline's rectangle ranked among the generated ones needs the run's ranker.
     ranked = best.get("ranker") is not None and TrainConfig.from_dict(best["config"]).rank == "learned"
     # Pix2Pix's labels alone (fallback None) unless a tag says otherwise.
@@ -970,8 +984,70 @@ def clear_chance(draws: list[dict], objects: list[dict], baseline: dict, points:
     return out
 
 
-def print_reach(results: Path, recipes: list[str], objects: list[dict]) -> None:
-    """:func:`clear_chance` of the finished ``recipes`` taken as draws of one recipe, alone and ranked in."""
+def vote_draws(out: Path, rows: dict, sizes, draws: int, rng: np.random.Generator) -> dict:
+    """What ``train --members K`` would reach, from runs already trained: groups of ``K`` finished single-run rows
+    voting together as ``annotate -m`` pools them, Pix2Pix alone.
+
+    Parameters
+    ----------
+    out : Path
+        The benchmark's folder; each group's labels and verdicts are kept in ``OUT/vote_draws/`` and reused while
+        its runs and held-out photos are the same.
+    rows : dict
+        Recipe name -> its finished rows, one per fold (:func:`finished_row`), each of one run, all labelled with
+        the same ``annotate`` options.
+    sizes : sequence of int
+        Each a ``K``: rows in a group, at most ``len(rows)``.
+    draws : int
+        Groups per fold and ``K``. Each fold draws its own (its runs trained on their own), ``K`` distinct rows at a
+        time.
+    rng : numpy.random.Generator
+        Drawn from fold by fold, then size by size, group by group.
+
+    Returns
+    -------
+    verdicts : dict
+        ``K`` -> a list of ``draws`` dicts, each ``{image_id: right}`` over every fold: the ``d``-th group of each
+        fold, merged (the folds train apart, so their ``d``-th groups together make a draw as :func:`clear_chance`
+        takes one).
+    """
+    from pix2grasp.annotator.annotate import annotate
+    from pix2grasp.datasets.problems import Problems
+
+    names = list(rows)
+    if not all(1 <= size <= len(names) for size in sizes):
+        raise SystemExit(f"--members {' '.join(map(str, sizes))}: groups of 1 to {len(names)} of the --recipes given")
+    recipe = RECIPES[names[0]]
+    if any(annotate_options(RECIPES[n]) != annotate_options(recipe) for n in names):
+        raise SystemExit("--members: the --recipes must be labelled alike (the same annotate options)")
+    verdicts = {size: [{} for _ in range(draws)] for size in sizes}
+    for k, fold in enumerate(sorted({r["fold"] for found in rows.values() for r in found})):
+        for size, d in product(sizes, range(draws)):
+            group = sorted(rng.choice(len(names), size=size, replace=False).tolist())
+            runs = [Path(rows[names[g]][k]["run"]) for g in group]
+            if any(" " in str(r) for r in runs):
+                raise SystemExit(f"--members: {names[group[0]]!r} is an ensemble already: give single-run rows")
+            _, held, _ = fold_dirs(out, names[group[0]], fold, recipe.get("held_depth", True))
+            dest = out / "vote_draws" / f"fold{fold}_{size}_{d}"
+            record = dest / "verdicts.json"
+            models = [str(r / scored_model(recipe)) for r in runs]
+            kept = json.loads(record.read_text()) if record.is_file() else {}
+            if (kept.get("models"), kept.get("held")) != (models, str(held)):
+                annotate(models, held, fresh(dest), device="cpu", progress=False, problems=Problems(echo=None),
+                         route_mode="auto", **{"fallback": None, **annotate_options(recipe)})
+                kept = dict(models=models, held=str(held), right=score(dest, held, pix2pix_only=True)[1])
+                record.write_text(json.dumps(kept))
+            verdicts[size][d].update(kept["right"])
+            print(f"    fold {fold}, {size} voting, draw {d}: rows {', '.join(map(str, group))}: "
+                  f"{sum(kept['right'].values())} of {len(kept['right'])}", flush=True)
+    return verdicts
+
+
+def print_reach(results: Path, recipes: list[str], objects: list[dict], members: tuple = (), groups: int = 10,
+                draw_seed: int = 0) -> None:
+    """:func:`clear_chance` of the finished ``recipes`` taken as draws of one recipe, alone and ranked in; for each
+    of ``members``, of ``groups`` groups a fold of that many of them voting (:func:`vote_draws`, seeded by
+    ``draw_seed``)."""
     done = read_results(results)
     folds = sorted({o["fold"] for o in objects})
     rows = {}
@@ -991,6 +1067,13 @@ def print_reach(results: Path, recipes: list[str], objects: list[dict]) -> None:
             f"fold {f} needs {c[f]['need']} of {c[f]['images']} (baseline {c[f]['baseline']}), draws "
             f"{'/'.join(map(str, c[f]['counts']))}, chance {c[f]['chance']:.1%}" for f in folds)
             + f"; every fold {c['all']:.1%}", flush=True)
+    voted = vote_draws(results.parent, rows, members, groups, np.random.default_rng(draw_seed)) if members else {}
+    for size, votes in voted.items():
+        c = clear_chance(votes, objects, baseline)
+        print(f"{size} of them voting, {groups} draws a fold, Pix2Pix alone: " + "; ".join(
+            f"fold {f} draws {'/'.join(map(str, c[f]['counts']))} (mean {np.mean(c[f]['counts']):.2f}, "
+            f"{np.mean(np.array(c[f]['counts']) >= c[f]['need']):.0%} at {c[f]['need']}), chance {c[f]['chance']:.1%}"
+            for f in folds) + f"; every fold {c['all']:.1%}", flush=True)
 
 
 def main():
@@ -1012,9 +1095,18 @@ def main():
     ap.add_argument("--reach", action="store_true",
                     help="Take the finished --recipes as draws of one recipe (its seed sets) and print how often a "
                          "new draw would clear the baseline + 15 points on each fold and on all (no training).")
+    ap.add_argument("--members", nargs="*", type=int, default=(),
+                    help="With --reach: also groups of each of these many of the --recipes (single runs) voting "
+                         "together as annotate -m pools them, labelled once per group and held-out fold (no "
+                         "training): how often train --members K would clear the bar.")
+    ap.add_argument("--draws", type=int, default=10, help="With --members: groups drawn a fold, for each size.")
+    ap.add_argument("--draw-seed", type=int, default=0, help="With --members: the seed of the groups' draw.")
     args = ap.parse_args()
+    if args.members and not args.reach:
+        ap.error("--members needs --reach")
     if args.reach:
-        print_reach(args.out / "results.jsonl", args.recipes or list(README_SEEDS), read_objects())
+        print_reach(args.out / "results.jsonl", args.recipes or list(README_SEEDS), read_objects(), args.members,
+                    args.draws, args.draw_seed)
         return
     args.recipes = args.recipes or [next(iter(README_SEEDS))]
     import torch
