@@ -743,10 +743,15 @@ def annotate_options(recipe: dict) -> dict:
             "translate_to": "centroid", "top_span": False, "max_concavity": None, **recipe.get("annotate", {})}
 
 
+def val_fraction_of(recipe: dict) -> float:
+    """The share of a recipe's training objects its pairs hold out for validation (0: none, every object learned)."""
+    return recipe["pairs"].get("val_fraction", 0.2)
+
+
 def scored_model(recipe: dict) -> str:
     """The checkpoint of each run that a recipe's rows score: the final weights where it trains without validation."""
     # Named, not left to best.pt: runs trained before a18c62e kept best.pt at their first save without validation.
-    return "best.pt" if recipe["pairs"].get("val_fraction", 0.2) else "latest.pt"
+    return "best.pt" if val_fraction_of(recipe) else "latest.pt"
 
 
 def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict], fold: str,
@@ -789,7 +794,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         return dest
 
     # Without validation (``val_fraction`` 0) every training object is learned from; the final weights are the model.
-    val_fraction = p.get("val_fraction", 0.2)
+    val_fraction = val_fraction_of(recipe)
     pairs = fold_pairs(val_fraction)
     # An ensemble trains one run per member on the same pairs (each of the recipe's members, train options over the
     # recipe's, in turn made into train's own members: other seeds); their checkpoints vote.
@@ -1018,15 +1023,17 @@ def vote_draws(out: Path, rows: dict, sizes, draws: int, rng: np.random.Generato
     if not all(1 <= size <= len(names) for size in sizes):
         raise SystemExit(f"--members {' '.join(map(str, sizes))}: groups of 1 to {len(names)} of the --recipes given")
     recipe = RECIPES[names[0]]
-    if any(annotate_options(RECIPES[n]) != annotate_options(recipe) for n in names):
+    options = annotate_options(recipe)
+    if any(annotate_options(RECIPES[n]) != options for n in names):
         raise SystemExit("--members: the --recipes must be labelled alike (the same annotate options)")
+    ensembles = [n for n, found in rows.items() if any(" " in r["run"] for r in found)]
+    if ensembles:
+        raise SystemExit(f"--members: {ensembles[0]!r} is an ensemble already: give single-run rows")
     verdicts = {size: [{} for _ in range(draws)] for size in sizes}
     for k, fold in enumerate(sorted({r["fold"] for found in rows.values() for r in found})):
         for size, d in product(sizes, range(draws)):
             group = sorted(rng.choice(len(names), size=size, replace=False).tolist())
             runs = [Path(rows[names[g]][k]["run"]) for g in group]
-            if any(" " in str(r) for r in runs):
-                raise SystemExit(f"--members: {names[group[0]]!r} is an ensemble already: give single-run rows")
             _, held, _ = fold_dirs(out, names[group[0]], fold, recipe.get("held_depth", True))
             dest = out / "vote_draws" / f"fold{fold}_{size}_{d}"
             record = dest / "verdicts.json"
@@ -1034,7 +1041,7 @@ def vote_draws(out: Path, rows: dict, sizes, draws: int, rng: np.random.Generato
             kept = json.loads(record.read_text()) if record.is_file() else {}
             if (kept.get("models"), kept.get("held")) != (models, str(held)):
                 annotate(models, held, fresh(dest), device="cpu", progress=False, problems=Problems(echo=None),
-                         route_mode="auto", **{"fallback": None, **annotate_options(recipe)})
+                         route_mode="auto", **{"fallback": None, **options})
                 kept = dict(models=models, held=str(held), right=score(dest, held, pix2pix_only=True)[1])
                 record.write_text(json.dumps(kept))
             verdicts[size][d].update(kept["right"])
