@@ -211,6 +211,13 @@ README_SEEDS = _bundled_variant(_README_NAME, seeds=range(18), **_README_TRAIN)
 #: 3-5 were scored from seeds 0-7's runs; 8-10 and 11-13, fresh, tested a rule written before their seeds trained (make
 #: three members train's default), which 8-10 failed on fold 0; 14-16 came after, information only.
 README_TRIPLES = _bundled_variant(_README_NAME, "3 members ", seeds=(0, 3, 8, 11, 14), members=3, **_README_TRAIN)
+#: The README's recipe pre-trained on photo-look scenes first (1,500 steps of its own options and seed on 400 synthetic
+#: ``cornell``-camera scenes), then fine-tuned on the real pairs as ever (``init``: weights only, a new schedule), seeds
+#: 0 to 5: the issue's synthetic pre-training, last measured on the recipe of 2026-12-17 (63.3 against 73.1 %), asked
+#: again of today's under a rule written before these rows trained (2026-12-25).
+README_PRETRAINED = {name: {**recipe, "pretrain": {**_PRETRAIN, "look": "photo"}}
+                     for name, recipe in _bundled_variant(_README_NAME, "photo-pretrained ", seeds=range(6),
+                                                          **_README_TRAIN).items()}
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -447,6 +454,7 @@ RECIPES = {
     **BUNDLED_EDGE5_OPTIONS,
     **README_SEEDS,
     **README_TRIPLES,
+    **README_PRETRAINED,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
@@ -641,15 +649,29 @@ def routing_accuracy(data: Path, rows: list[dict]) -> dict:
     return out
 
 
+def trained_as(cfg) -> dict:
+    """The options a run of ``cfg`` is cached under: all of them, less those added later at the value that trains as
+    runs did before they existed (``PREDATES``), so that older runs keep their digests."""
+    from pix2grasp.generators.pix2pix.config import PREDATES
+
+    return {key: v for key, v in asdict(cfg).items() if key not in PREDATES or PREDATES[key] != v}
+
+
 def pretrain(out: Path, scenes: int, steps: int, base, look: str = "plain") -> Path:
-    """A model trained on synthetic ``cornell``-camera scenes, for ``init``; shared by every fold."""
+    """A model trained on synthetic ``cornell``-camera scenes, for ``init``; shared by every fold.
+
+    It trains ``steps`` of ``base``'s options (its seed too) and is cached under their digest: a recipe with other
+    options pre-trains anew. (Until 2026-12-25 the cache was keyed by the scenes and steps alone, so a recipe of
+    other options reused the first recipe's pre-training.)
+    """
     from pix2grasp.annotator.scoring import grasp_scores
     from pix2grasp.generators.pix2pix.pairs import make_pairs
     from pix2grasp.generators.pix2pix.training import train
     from pix2grasp.generators.scenes.render import generate_scenes
 
     tag = f"{scenes}" + ("" if look == "plain" else f"_{look}")
-    run = out / f"pretrain_{tag}_{steps}"
+    digest = hashlib.sha256(json.dumps(trained_as(replace(base, steps=steps)), sort_keys=True).encode()).hexdigest()
+    run = out / f"pretrain_{tag}_{steps}" / digest[:12]
     if not (run / "latest.pt").is_file():
         if not (out / f"scenes_{tag}" / "objects.parquet").is_file():
             generate_scenes(out / f"scenes_{tag}", scenes, seed=11, camera="cornell", workers=2, look=look,
@@ -767,7 +789,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     from pix2grasp.annotator.scoring import grasp_scores
     from pix2grasp.datasets.convert import evaluate
     from pix2grasp.datasets.problems import Problems
-    from pix2grasp.generators.pix2pix.config import PREDATES, TrainConfig
+    from pix2grasp.generators.pix2pix.config import TrainConfig
     from pix2grasp.generators.pix2pix.pairs import make_pairs
     from pix2grasp.generators.pix2pix.training import load_checkpoint, train
 
@@ -804,11 +826,9 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         raise ValueError(f"{name}: an ensemble (members) cannot also refit")
     runs, seconds, inits = [], 0.0, set()
     for k, cfg in enumerate(members):
-        # The whole config, defaults too: a run made under other defaults is not reused. An option added later, at
-        # the value that trains as runs did before it existed (PREDATES), is left out and keeps their digests.
-        config = {key: v for key, v in asdict(cfg).items() if key not in PREDATES or PREDATES[key] != v}
-        trained_as = json.dumps([p, config, recipe.get("pretrain")], sort_keys=True)
-        run = out / "runs" / hashlib.sha256(trained_as.encode()).hexdigest()[:12] / f"fold{fold}"
+        # The whole config, defaults too: a run made under other defaults is not reused.
+        record = json.dumps([p, trained_as(cfg), recipe.get("pretrain")], sort_keys=True)
+        run = out / "runs" / hashlib.sha256(record.encode()).hexdigest()[:12] / f"fold{fold}"
         if "pretrain" in recipe:
             cfg = replace(cfg, init=str(pretrain(out, base=replace(cfg, crop_size=p["crop_size"], size=p["size"]),
                                                   **recipe["pretrain"])))
@@ -817,7 +837,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         train(own, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
         if not every_checkpoint:
             prune_saves(run)
-        (run.parent / "recipe.json").write_text(trained_as)
+        (run.parent / "recipe.json").write_text(record)
         seconds += _train_seconds(run)
         inits.add(cfg.init)
         runs.append(run)
