@@ -211,12 +211,13 @@ README_SEEDS = _bundled_variant(_README_NAME, seeds=range(18), **_README_TRAIN)
 #: 3-5 were scored from seeds 0-7's runs; 8-10 and 11-13, fresh, tested a rule written before their seeds trained (make
 #: three members train's default), which 8-10 failed on fold 0; 14-16 came after, information only.
 README_TRIPLES = _bundled_variant(_README_NAME, "3 members ", seeds=(0, 3, 8, 11, 14), members=3, **_README_TRAIN)
-#: The README's recipe pre-trained on photo-look scenes first (1,500 steps of its own options and seed on 400 synthetic
-#: ``cornell``-camera scenes), then fine-tuned on the real pairs as ever (``init``: weights only, a new schedule), seeds
-#: 0 to 5: the issue's synthetic pre-training, last measured on the recipe of 2026-12-17 (63.3 against 73.1 %), asked
-#: again of today's under a rule written before these rows trained (2026-12-25).
-README_PRETRAINED = {name: {**recipe, "pretrain": {**_PRETRAIN, "look": "photo"}}
-                     for name, recipe in _bundled_variant(_README_NAME, "photo-pretrained ", seeds=range(6),
+#: The README's recipe pre-trained on photo-look scenes first (1,500 steps, or 300, of its own options and seed on 400
+#: synthetic ``cornell``-camera scenes), then fine-tuned on the real pairs as ever (``init``: weights only, a new
+#: schedule), seeds 0 to 5: the issue's synthetic pre-training, last measured on the recipe of 2026-12-17 (63.3 against
+#: 73.1 %), asked again of today's under rules written before these rows trained (2026-12-25).
+README_PRETRAINED = {name: {**recipe, "pretrain": {**_PRETRAIN, "look": "photo", "steps": steps}}
+                     for steps, named in ((1500, ""), (300, "300 "))
+                     for name, recipe in _bundled_variant(_README_NAME, f"photo-pretrained {named}", seeds=range(6),
                                                           **_README_TRAIN).items()}
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
