@@ -214,7 +214,8 @@ README_TRIPLES = _bundled_variant(_README_NAME, "3 members ", seeds=(0, 3, 8, 11
 #: The README's recipe pre-trained on photo-look scenes first (1,500 steps, or 300, of its own options and seed on 400
 #: synthetic ``cornell``-camera scenes), then fine-tuned on the real pairs as ever (``init``: weights only, a new
 #: schedule), seeds 0 to 5: the issue's synthetic pre-training, last measured on the recipe of 2026-12-17 (63.3 against
-#: 73.1 %), asked again of today's under rules written before these rows trained (2026-12-25).
+#: 73.1 %), asked again of today's under rules written before these rows trained (2026-12-25). Both lost and were
+#: stopped after seed 1, out of reach: 95 (1,500 steps) and 104 (300) against 112 of 120 alone.
 README_PRETRAINED = {name: {**recipe, "pretrain": {**_PRETRAIN, "look": "photo", "steps": steps}}
                      for steps, named in ((1500, ""), (300, "300 "))
                      for name, recipe in _bundled_variant(_README_NAME, f"photo-pretrained {named}", seeds=range(6),

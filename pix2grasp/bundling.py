@@ -20,7 +20,9 @@ weights go into the package, never the images.
 by the ``cornell`` camera with the ``photo`` look of real Cornell frames, then
 fine-tunes it on the real pairs (``init``: weights only, a new optimiser and
 schedule): the bundled model's recipe until 2026-12-17, which the real-photo
-benchmark put about 10 points below learning from the real photos alone.
+benchmark put about 10 points below learning from the real photos alone, and
+on ``train``'s defaults of 2026-12-25 17 held-out images of 120 below (1,500
+steps; 8 with 300).
 """
 
 from __future__ import annotations
