@@ -663,8 +663,9 @@ def pretrain(out: Path, scenes: int, steps: int, base, look: str = "plain") -> P
     """A model trained on synthetic ``cornell``-camera scenes, for ``init``; shared by every fold.
 
     It trains ``steps`` of ``base``'s options (its seed too) and is cached under their digest: a recipe with other
-    options pre-trains anew. (Until 2026-12-25 the cache was keyed by the scenes and steps alone, so a recipe of
-    other options reused the first recipe's pre-training.)
+    options pre-trains anew, and its pairs are cut at ``base``'s crop and size. (Until 2026-12-25 the cache was keyed
+    by the scenes and steps alone, and the scenes' pairs by their size alone, so a recipe of other options, or of
+    another crop, reused the first recipe's.)
     """
     from pix2grasp.annotator.scoring import grasp_scores
     from pix2grasp.generators.pix2pix.pairs import make_pairs
@@ -678,7 +679,7 @@ def pretrain(out: Path, scenes: int, steps: int, base, look: str = "plain") -> P
         if not (out / f"scenes_{tag}" / "objects.parquet").is_file():
             generate_scenes(out / f"scenes_{tag}", scenes, seed=11, camera="cornell", workers=2, look=look,
                             progress=False)
-        pairs = out / f"scenes_{tag}_pairs_{base.size}"
+        pairs = out / f"scenes_{tag}_pairs_{base.crop_size}_{base.size}"
         if not (pairs / "pairs.parquet").is_file():
             make_pairs(out / f"scenes_{tag}", pairs, size=base.size, crop="object", crop_size=base.crop_size,
                        split="object", val_fraction=0.1, seed=0, progress=False)
