@@ -659,6 +659,11 @@ def trained_as(cfg) -> dict:
     return {key: v for key, v in asdict(cfg).items() if key not in PREDATES or PREDATES[key] != v}
 
 
+def cache_key(record) -> str:
+    """The folder name a trained run is cached under: the first 12 hex digits of its JSON ``record``'s sha256."""
+    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:12]
+
+
 def pretrain(out: Path, scenes: int, steps: int, base, look: str = "plain") -> Path:
     """A model trained on synthetic ``cornell``-camera scenes, for ``init``; shared by every fold.
 
@@ -673,8 +678,7 @@ def pretrain(out: Path, scenes: int, steps: int, base, look: str = "plain") -> P
     from pix2grasp.generators.scenes.render import generate_scenes
 
     tag = f"{scenes}" + ("" if look == "plain" else f"_{look}")
-    digest = hashlib.sha256(json.dumps(trained_as(replace(base, steps=steps)), sort_keys=True).encode()).hexdigest()
-    run = out / f"pretrain_{tag}_{steps}" / digest[:12]
+    run = out / f"pretrain_{tag}_{steps}" / cache_key(trained_as(replace(base, steps=steps)))
     if not (run / "latest.pt").is_file():
         if not (out / f"scenes_{tag}" / "objects.parquet").is_file():
             generate_scenes(out / f"scenes_{tag}", scenes, seed=11, camera="cornell", workers=2, look=look,
@@ -830,8 +834,8 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     runs, seconds, inits = [], 0.0, set()
     for k, cfg in enumerate(members):
         # The whole config, defaults too: a run made under other defaults is not reused.
-        record = json.dumps([p, trained_as(cfg), recipe.get("pretrain")], sort_keys=True)
-        run = out / "runs" / hashlib.sha256(record.encode()).hexdigest()[:12] / f"fold{fold}"
+        record = [p, trained_as(cfg), recipe.get("pretrain")]
+        run = out / "runs" / cache_key(record) / f"fold{fold}"
         if "pretrain" in recipe:
             cfg = replace(cfg, init=str(pretrain(out, base=replace(cfg, crop_size=p["crop_size"], size=p["size"]),
                                                   **recipe["pretrain"])))
@@ -840,7 +844,7 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
         train(own, run, cfg, device="cpu", resume=True, score_fn=grasp_scores, progress=False)
         if not every_checkpoint:
             prune_saves(run)
-        (run.parent / "recipe.json").write_text(record)
+        (run.parent / "recipe.json").write_text(json.dumps(record, sort_keys=True))
         seconds += _train_seconds(run)
         inits.add(cfg.init)
         runs.append(run)
