@@ -123,7 +123,7 @@ def make_bundled_model(real, work, out=None, *, seed: int = 0, progress: bool = 
     work, out = Path(work), Path(out or BUNDLED_MODEL)
     t0 = time.perf_counter()
     pairs_kw = dict(size=r["size"], crop="object", crop_size=r["crop_size"], depth_mask=r["depth_mask"], seed=0,
-                    progress=progress)
+                    workers=2, progress=progress)
     # A work folder made before depth masks (2026-12-22) holds colour pairs and runs trained on them: not resumed.
     masks = "_depthmask" if r["depth_mask"] else ""
     tuned, runs = bundle_config(seed, r["steps"]), []

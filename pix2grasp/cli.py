@@ -231,16 +231,17 @@ def scenes(out, count, seed, camera, categories, workers, preview, check, stroke
               help="Complete each object mask by the image's depth where it has one (white objects on a white "
                    "table; images without depth keep the colour mask); a model trained on these pairs does the same "
                    "in annotate.")
+@click.option("--workers", default=1, show_default=True, help="Parallel processes (the pairs are the same).")
 @_library_call
 def pairs(dataset, out, size, crop, crop_size, thickness, targets, split, val_fraction, test_fraction, seed,
-          depth_mask, problems):
+          depth_mask, workers, problems):
     """Write Pix2Pix pairs (aligned A|B layout) from DATASET into OUT."""
     from .datasets.drawing import RectangleStyle
     from .generators.pix2pix.pairs import make_pairs
 
     s = make_pairs(dataset, out, size=size, crop=crop, crop_size=crop_size, style=RectangleStyle(thickness=thickness),
                    targets=targets, split=split, val_fraction=val_fraction, test_fraction=test_fraction, seed=seed,
-                   problems=problems, depth_mask=depth_mask)
+                   problems=problems, depth_mask=depth_mask, workers=workers)
     click.echo(f"{s['images']} images -> pairs: " + ", ".join(f"{k} {v}" for k, v in s["pairs"].items() if v))
     click.echo(f"median rectangle in the crop: h {s['median_h']:.1f} px, w {s['median_w']:.1f} px")
     r = s["translation_right"]

@@ -157,7 +157,7 @@ def run_demo(out, config: DemoConfig | None = None, checkpoint=None, progress: b
     pairs = stage("pairs", lambda: make_pairs(out / "scenes", out / "pairs", size=cfg.size, crop="object",
                                               crop_size=cfg.crop_size, split="object", val_fraction=0.15,
                                               test_fraction=0.15, seed=cfg.seed, problems=quiet,
-                                              progress=progress))
+                                              workers=cfg.workers, progress=progress))
     if checkpoint is None:
         # No zoom and the span limit on the whole mask: train's defaults since 2026-12-25, chosen on real photos, not
         # on these scenes, where the README's demo figures were measured without them.

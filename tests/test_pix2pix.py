@@ -143,6 +143,32 @@ def test_pairs_layout(tiny_pairs):
     assert all(len(s) == 1 for s in sides.values())
 
 
+def test_pairs_cut_in_two_processes_are_the_pairs_of_one(tiny_scenes, tmp_path):
+    import shutil
+
+    from pix2grasp.datasets.problems import Problems
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
+
+    data = tmp_path / "scenes"
+    shutil.copytree(tiny_scenes, data)
+    broken = sorted(data.glob("*/pcd*r.png"))[3]
+    broken.write_bytes(b"not a png")  # its error comes back from a worker, pickled
+    out, problems = {}, {}
+    for workers in (1, 2):
+        problems[workers] = Problems(echo=None)
+        out[workers] = make_pairs(data, tmp_path / f"pairs{workers}", size=64, crop_size=300, split="object",
+                                  val_fraction=0.25, problems=problems[workers], progress=False, workers=workers)
+    assert out[1]["images"] == out[2]["images"] == 7
+    assert problems[2].counts == problems[1].counts == {"unreadable images": 1}
+    assert out[2]["translation_right"] == out[1]["translation_right"]
+    one, two = (pq.read_table(tmp_path / f"pairs{w}" / "pairs.parquet") for w in (1, 2))
+    assert two.equals(one) and two.schema.metadata == one.schema.metadata
+    files = sorted(p.relative_to(tmp_path / "pairs1") for p in (tmp_path / "pairs1").rglob("*.png"))
+    assert len(files) > one.num_rows  # the masks and depth too
+    assert files == sorted(p.relative_to(tmp_path / "pairs2") for p in (tmp_path / "pairs2").rglob("*.png"))
+    assert all((tmp_path / "pairs1" / f).read_bytes() == (tmp_path / "pairs2" / f).read_bytes() for f in files)
+
+
 def test_resume_gives_the_same_losses(tiny_pairs, tmp_path):
     straight = train(tiny_pairs, tmp_path / "a", _cfg(), device="cpu", progress=False)
     train(tiny_pairs, tmp_path / "b", _cfg(), device="cpu", progress=False, stop_after=3)

@@ -45,7 +45,7 @@ from .metric import evaluate_rectangles
 
 __all__ = ["ObjectShape", "Foreground", "find_foreground", "pick_object", "object_mask", "height_above_table",
            "table_height", "object_top", "object_shape", "centroid", "geometric_grasp", "grasp_prior",
-           "translation_scores"]
+           "translation_counts", "translation_scores"]
 
 
 #: Weight of the lightness difference in the colour distance: shadows change lightness, not hue.
@@ -558,36 +558,37 @@ def grasp_prior(masks: np.ndarray, thickness: int = 3) -> np.ndarray:
     return out.reshape(masks.shape)
 
 
-def translation_scores(positives, masks, tops, min_solidity: float = 0.90) -> dict:
-    """How many labels stay right when moved to an object's centroid, and to its top's.
+def translation_counts(positives, mask: np.ndarray, top: np.ndarray | None, min_solidity: float = 0.90) -> np.ndarray:
+    """How many of one image's labels stay right when moved to its object's centroid, and to its top's.
 
     Every positive of a solid object (solidity at least ``min_solidity``) with
     a top is moved, angle and size kept, to the centroid of the whole mask and
-    to the centroid of the top, and scored against its own image's positives
-    with the rectangle metric. Where the labels close on the top (a camera
-    looking down, as Cornell's), the top keeps more of them right; where they
-    sit at mid-height (a camera at 45 deg), the whole mask does.
+    to the centroid of the top, and scored against the image's positives with
+    the rectangle metric. Where the labels close on the top (a camera looking
+    down, as Cornell's), the top keeps more of them right; where they sit at
+    mid-height (a camera at 45 deg), the whole mask does. Images are scored
+    alone, so counts of many images add up (:func:`translation_scores`).
 
     Parameters
     ----------
-    positives : sequence of ndarray, shape (N_i, 4, 2), float
-        Each image's positive rectangles, image px.
-    masks : sequence of ndarray, shape (H_i, W_i), bool
-        Each image's object mask.
-    tops : sequence of ndarray, shape (H_i, W_i), bool, or None
-        Each image's object top (:func:`object_top`); None: unknown, the image is left out.
+    positives : ndarray, shape (N, 4, 2), float
+        The image's positive rectangles, image px.
+    mask : ndarray, shape (H, W), bool
+        The object mask.
+    top : ndarray, shape (H, W), bool, or None
+        The object's top (:func:`object_top`); None: unknown, nothing is counted.
     min_solidity : float
 
     Returns
     -------
-    scores : dict
-        ``centroid`` and ``top``: the share of the counted positives right
-        after the move (NaN with none); ``labels``: how many were counted.
+    counts : ndarray, shape (3,), int
+        Positives right at the centroid, right at the top, and counted (all
+        zero for an object too hollow, without a top or without positives).
 
     References
     ----------
     The move is the paper's Pose Translation (eq. 10), to the whole mask's
-    centroid or to its top's; choosing between them by this score is not in
+    centroid or to its top's; choosing between them by these counts is not in
     the paper.
 
     Examples
@@ -595,29 +596,46 @@ def translation_scores(positives, masks, tops, min_solidity: float = 0.90) -> di
     >>> mask = np.zeros((60, 80), bool); mask[10:50, 20:60] = True
     >>> top = np.zeros_like(mask); top[10:20, 20:60] = True  # the top strip, where the labels close
     >>> label = np.array([[[30.0, 17.5], [50.0, 17.5], [50.0, 12.5], [30.0, 12.5]]])  # across the strip's middle
-    >>> s = translation_scores([label], [mask], [top])
-    >>> s["top"], s["centroid"], s["labels"]
-    (1.0, 0.0, 1)
+    >>> translation_counts(label, mask, top).tolist()
+    [0, 1, 1]
     """
-    moved = {"centroid": [], "top": []}
-    gt, gt_ids, ids = [], [], []
-    for k, (pos, mask, top) in enumerate(zip(positives, masks, tops)):
-        shape = object_shape(mask) if top is not None and top.any() and len(pos) else None
-        if shape is None or shape.solidity < min_solidity:
-            continue
-        params = corners_to_params(np.asarray(pos, dtype=float))
-        for target, where in (("centroid", mask), ("top", top)):
-            p = params.copy()
-            p[:, :2] = centroid(where)
-            moved[target].append(params_to_corners(p))
-        # each positive is its own "image": right where it meets any positive of its image
-        ids += [f"{k}_{j}" for j in range(len(params))]
-        gt += [np.asarray(pos, dtype=float)] * len(params)
-        gt_ids += [f"{k}_{j}" for j in range(len(params)) for _ in range(len(pos))]
-    if not ids:
+    pos = np.asarray(positives, dtype=float).reshape(-1, 4, 2)
+    shape = object_shape(mask) if top is not None and top.any() and len(pos) else None
+    if shape is None or shape.solidity < min_solidity:
+        return np.zeros(3, int)
+    params = corners_to_params(pos)
+    ids = np.arange(len(pos)).astype(str)  # each positive is its own "image": right where it meets any positive
+    gt_ids = np.repeat(ids, len(pos))
+    right = []
+    for where in (mask, top):
+        p = params.copy()
+        p[:, :2] = centroid(where)
+        result = evaluate_rectangles(params_to_corners(p), ids, np.zeros(len(ids), int), np.tile(pos, (len(pos), 1, 1)),
+                                     gt_ids)
+        right.append(int(result.correct.sum()))
+    return np.array([*right, len(pos)])
+
+
+def translation_scores(counts) -> dict:
+    """The shares of labels that stay right moved to the objects' centroids and to their tops'.
+
+    Parameters
+    ----------
+    counts : array_like, shape (N, 3) or (3,), int
+        :func:`translation_counts` of N images, or their sum.
+
+    Returns
+    -------
+    scores : dict
+        ``centroid`` and ``top``: the share of the counted positives right
+        after the move (NaN with none); ``labels``: how many were counted.
+
+    Examples
+    --------
+    >>> translation_scores([[3, 1, 4], [1, 1, 2]])
+    {'centroid': 0.6666666666666666, 'top': 0.3333333333333333, 'labels': 6}
+    """
+    right_centroid, right_top, labels = np.asarray(counts, dtype=int).reshape(-1, 3).sum(axis=0).tolist()
+    if not labels:
         return {"centroid": float("nan"), "top": float("nan"), "labels": 0}
-    truth = np.concatenate(gt)
-    scores = {target: float(evaluate_rectangles(np.concatenate(m), ids, np.zeros(len(ids), int), truth,
-                                                gt_ids).correct.mean())
-              for target, m in moved.items()}
-    return {**scores, "labels": len(ids)}
+    return {"centroid": right_centroid / labels, "top": right_top / labels, "labels": labels}

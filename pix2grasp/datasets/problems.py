@@ -25,6 +25,10 @@ class InputError(ValueError):
         self.problem = problem
         super().__init__(f"{self.path}: {problem}")
 
+    def __reduce__(self):
+        # Rebuilt from its two parts, not from the message: workers hand their errors back pickled.
+        return type(self), (self.path, self.problem)
+
 
 def _stderr(line: str) -> None:
     print(line, file=sys.stderr)

@@ -42,7 +42,7 @@ from ...datasets.drawing import RectangleStyle, draw_rectangles, fill_rectangles
 from ...datasets.geometry import affine, corners_to_params
 from ...datasets.images import read_depth, read_rgb, write_rgb
 from ...datasets.objects import (centroid, find_foreground, grasp_prior, object_mask, object_top, pick_object,
-                                translation_scores)
+                                translation_counts, translation_scores)
 from ...datasets.problems import InputError, Problems
 from ...datasets.splits import image_wise_split, object_share, object_wise_split
 from ...datasets.tables import write_table
@@ -127,7 +127,7 @@ def nearest_to_centre(corners: np.ndarray) -> int:
 def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size: int = 300,
                style: RectangleStyle = RectangleStyle(), targets: str = "all", split: str = "image",
                val_fraction: float = 0.1, test_fraction: float = 0.0, seed: int = 0, problems: Problems | None = None,
-               progress: bool = True, depth_mask: bool = True) -> dict:
+               progress: bool = True, depth_mask: bool = True, workers: int = 1) -> dict:
     """Write Pix2Pix pairs for every positive rectangle of a dataset.
 
     Parameters
@@ -154,6 +154,9 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
         the ranker's masks) by its depth where it has one (the default since
         2026-12-22: a white object on a white table is found by its height);
         an image without depth keeps its colour mask.
+    workers : int
+        Processes that cut the images (:func:`~pix2grasp.datasets.workers.map_in_processes`);
+        the pairs and the manifest are the same for any number.
 
     Returns
     -------
@@ -163,14 +166,14 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
         these pairs moves a translated label by default (``top`` where more
         of the training labels stay right moved to the object's top than to
         its centroid), and ``translation_right``, those shares
-        (:func:`~pix2grasp.datasets.objects.translation_scores`).
+        (:func:`~pix2grasp.datasets.objects.translation_counts`).
 
     Raises
     ------
     InputError
         The dataset has no positive rectangles.
     """
-    from ...datasets.progress import track
+    from ...datasets.workers import map_in_processes
 
     for name, value, allowed in (("targets", targets, ("all", "one")), ("split", split, ("image", "object")),
                                  ("crop", crop, CROP_POLICIES)):
@@ -186,23 +189,20 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
         assign = object_wise_split([s.object_id or s.image_id for s in samples], val_fraction, test_fraction, seed)
     else:
         assign = image_wise_split(len(samples), val_fraction, test_fraction, seed)
-    rows = []
-    positives, masks, tops = [], [], []  # the training images', for where translated labels stay right
-    for s, part in track(list(zip(samples, assign)), "pairs", "img", enabled=progress):
-        try:
-            image = s.read_image()
-        except InputError as err:
+    options = dict(crop=crop, crop_size=crop_size, size=size, style=style, targets=targets, depth_mask=depth_mask)
+    tasks = [(out, part, s, options) for s, part in zip(samples, assign)]
+    rows, counts = [], []  # counts: the training images', for where translated labels stay right
+    for written, right_here, err in map_in_processes(_pairs_of_image, tasks, workers, "pairs", "img",
+                                                     progress=progress):
+        if err is not None:
             problems.add_error(err, kind="unreadable images")
             continue
-        written, whole, top = _write_pairs(out, part, s, image, crop, crop_size, size, style, targets, depth_mask)
         rows += written
-        if part == "train":
-            positives.append(s.positives)
-            masks.append(whole)
-            tops.append(top)
+        if right_here is not None:
+            counts.append(right_here)
     if not rows:
         raise InputError(dataset, "no readable images to make pairs from")
-    right = translation_scores(positives, masks, tops)
+    right = translation_scores(counts)
     meta = {"root": str(Path(samples[0].root).resolve()), "crop": crop, "crop_size": crop_size, "size": size,
             "style": style.to_dict(), "targets": targets, "split": split, "seed": seed, "depth_mask": depth_mask,
             # Where the training labels stay right when moved: the top where they close on it, else the centroid.
@@ -213,6 +213,22 @@ def make_pairs(dataset, out, *, size: int = 256, crop: str = "object", crop_size
             "images": len({r["image_id"] for r in rows}), "median_h": float(np.median([r["h"] for r in rows])),
             "median_w": float(np.median([r["w"] for r in rows])), "manifest": str(out / "pairs.parquet"),
             "translate_to": meta["translate_to"], "translation_right": right, "skipped": problems.summary()}
+
+
+def _pairs_of_image(task) -> tuple[list[dict], np.ndarray | None, InputError | None]:
+    """:func:`_write_pairs` of one ``(out, part, sample, options)`` task, in whichever process runs it.
+
+    Returns the image's manifest rows; for a training image, its
+    :func:`~pix2grasp.datasets.objects.translation_counts`; and the
+    :class:`InputError` that made it unreadable (no rows then).
+    """
+    out, part, s, options = task
+    try:
+        image = s.read_image()
+    except InputError as err:
+        return [], None, err
+    rows, whole, top = _write_pairs(out, part, s, image, **options)
+    return rows, translation_counts(s.positives, whole, top) if part == "train" else None, None
 
 
 def _write_pairs(out: Path, part: str, s, image: np.ndarray, crop: str, crop_size: int, size: int,

@@ -464,25 +464,13 @@ def generate_scenes(
 
 def _render_all(out: Path, todo: list[int], config: SceneConfig, seed: int, workers: int, progress: bool) -> None:
     """Render and write images ``todo``, in this process or in ``workers`` processes."""
-    from ...datasets.progress import progress as progress_bar
+    from ...datasets.workers import map_in_processes
 
-    if not todo:
-        return
     tasks = [(str(out), i, seed) for i in todo]
-    bar = progress_bar(len(todo), "scenes", "img", enabled=progress)
-    if workers <= 1:
-        _init_worker(config, seed)
-        for t in tasks:
-            _render_and_write(t)
-            bar.update()
-    else:
-        import multiprocessing as mp
-
-        ctx = mp.get_context("spawn")  # pybullet clients must not be forked
-        with ctx.Pool(workers, initializer=_init_worker, initargs=(config, seed)) as pool:
-            for _ in pool.imap_unordered(_render_and_write, tasks, chunksize=4):
-                bar.update()
-    bar.close()
+    # Each image's record is written beside it: the order they finish in changes nothing.
+    for _ in map_in_processes(_render_and_write, tasks, workers, "scenes", "img", progress=progress,
+                              initializer=_init_worker, initargs=(config, seed), ordered=False):
+        pass
 
 
 def _write_tables(out: Path, records: list[dict], shard: tuple[int, int]) -> dict:
