@@ -61,6 +61,7 @@ from ..datasets.problems import InputError, Problems
 from ..datasets.ranking import SUPPORT_WEIGHT, GraspRanker, rank_order
 from ..datasets.tables import CORNER_COLUMNS, SCHEMA_VERSION, part_path, take_shard, write_table
 from ..datasets.trees import cornell_ids, cornell_image_path, write_cornell_entry
+from ..datasets.workers import blas_on_one_thread
 from ..generators.pix2pix.config import SCALES
 from .extraction import extract_pose
 from .routing import MAX_CONCAVITY, ROUTES, TRANSLATE_TARGETS, refine, route, seat_on_object, translate_to_centroid
@@ -417,6 +418,7 @@ def label_image(image, candidates, style, crop, *, route_mode="auto", refine_mod
     return labels + rejected
 
 
+@blas_on_one_thread
 def annotate(checkpoint, images, out, *, samples: int = 1, views: int = 8, scales=SCALES, route_mode: str = "auto",
              refine_mode: str | None = None, rank: str | None = None, support_weight: float = SUPPORT_WEIGHT,
              span_limit: bool = True, seat: bool = True, translate_to: str | None = None, top_span: bool | None = None,

@@ -50,6 +50,7 @@ from ...datasets.images import write_rgb
 from ...datasets.problems import InputError
 from ...datasets.ranking import GraspRanker, fit_ranker
 from ...datasets.tables import write_table
+from ...datasets.workers import blas_on_one_thread
 from .config import TrainConfig
 from .networks import define_D, define_G
 from .pairs import PairData
@@ -558,6 +559,7 @@ class _Checkpointer:
         save_checkpoint(self.run / "latest.pt", state)
 
 
+@blas_on_one_thread
 def train(
     pairs,
     run,
