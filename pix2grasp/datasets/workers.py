@@ -11,10 +11,12 @@ for a while waiting for the next: on 2 cores they take a core from whatever
 runs next. The package's numpy work is many small arrays, which one thread does
 as fast, so its tasks, training and annotation run BLAS on one thread
 (:func:`blas_on_one_thread`). Measured on 2 cores, the same files and labels
-either way: the demo's pairs of 400 scenes took 40 s in one process (68 s of
-CPU), 19-21 s in two of one thread each; ``annotate`` of its 60 held-out images
-20-23 s (32-37 s of CPU), 14-15 s (20-21 s) with BLAS on one thread. Its
-training steps, torch's convolutions, did not change beyond the machine's noise.
+either way: the demo's pairs of 400 scenes took 36-42 s in one process with
+BLAS on two threads (68 s of CPU), 27 s with it on one (31 s), and 16-21 s in
+two processes of one thread each (``benchmarks/bench_pairs.py``); ``annotate``
+of its 60 held-out images 20-23 s (32-37 s of CPU), 14-15 s (20-21 s) with
+BLAS on one thread. Its training steps, torch's convolutions, did not change
+beyond the machine's noise.
 """
 
 from __future__ import annotations
