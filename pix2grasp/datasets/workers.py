@@ -111,6 +111,8 @@ def map_in_processes(fn: Callable, tasks: Sequence, workers: int, desc: str, uni
     workers : int
         Processes, each on one thread; 1 or fewer computes every task in this
         process, in order, with BLAS on one thread (:func:`blas_on_one_thread`).
+        Spawned workers import the script that started them: one that calls
+        this with ``workers`` > 1 must do so under ``if __name__ == "__main__":``.
     desc, unit : str
         The progress bar's name and what one task is.
     progress : bool

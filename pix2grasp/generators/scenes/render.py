@@ -406,7 +406,7 @@ def generate_scenes(
     categories : sequence of str or comma-separated str
         Any of ``regular``, ``irregular``, ``hollow``; drawn uniformly.
     workers : int
-        Parallel processes.
+        Parallel processes (:func:`~pix2grasp.datasets.workers.map_in_processes`).
     preview : bool
         Also write ``preview.png``, a contact sheet of 16 samples with labels drawn.
     gripper : Gripper
