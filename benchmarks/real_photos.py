@@ -220,6 +220,12 @@ README_PRETRAINED = {name: {**recipe, "pretrain": {**_PRETRAIN, "look": "photo",
                      for steps, named in ((1500, ""), (300, "300 "))
                      for name, recipe in _bundled_variant(_README_NAME, f"photo-pretrained {named}", seeds=range(6),
                                                           **_README_TRAIN).items()}
+#: The README's recipe co-trained on the same 400 photo-look scenes (``train --mix``): one place of each batch of 4 a
+#: synthetic pair, the other three real, for the whole schedule, where pre-training let the real pairs have the last
+#: word only after the scenes had theirs; seeds 0 to 5, under a rule written before these rows trained (2026-12-25).
+README_MIXED = {name: {**recipe, "mix": {"scenes": _PRETRAIN["scenes"], "look": "photo", "per_batch": 1}}
+                for name, recipe in _bundled_variant(_README_NAME, "photo-mixed 1 of 4 ", seeds=range(6),
+                                                     **_README_TRAIN).items()}
 
 #: The README's recipe from 2026-12-22 to 2026-12-24 (``pairs``', ``train``'s and ``annotate``'s defaults then: depth
 #: masks, the top, the dent limit, edge weight 10), one row per seed set: its six draws. It won on the fresh seeds under
@@ -457,6 +463,7 @@ RECIPES = {
     **README_SEEDS,
     **README_TRIPLES,
     **README_PRETRAINED,
+    **README_MIXED,
     # One generator of the README's recipe since 2026-12-22, seeds 0 to 11: the depth-mask sets' members, rescored, each
     # the twin of the batchnorm row of its seed above.
     **{f"region sizes-as-drawn 1000 steps no validation seed{k} scales 0.8,1 support 1 span limit seat batchnorm depth "
@@ -673,23 +680,35 @@ def pretrain(out: Path, scenes: int, steps: int, base, look: str = "plain") -> P
     another crop, reused the first recipe's.)
     """
     from pix2grasp.annotator.scoring import grasp_scores
-    from pix2grasp.generators.pix2pix.pairs import make_pairs
     from pix2grasp.generators.pix2pix.training import train
+
+    run = out / f"pretrain_{_scenes_tag(scenes, look)}_{steps}" / cache_key(trained_as(replace(base, steps=steps)))
+    if not (run / "latest.pt").is_file():
+        train(synthetic_pairs(out, scenes, look, base.crop_size, base.size), run, replace(base, steps=steps),
+              device="cpu", resume=True, score_fn=grasp_scores, progress=False)
+    return run / "latest.pt"
+
+
+def _scenes_tag(scenes: int, look: str) -> str:
+    """The name the scenes of ``look`` take in folder names (the plain look none)."""
+    return f"{scenes}" + ("" if look == "plain" else f"_{look}")
+
+
+def synthetic_pairs(out: Path, scenes: int, look: str, crop_size: int, size: int) -> Path:
+    """Pairs (made once under ``out``) of ``scenes`` synthetic ``cornell``-camera scenes of ``look`` (scene seed 11),
+    cut at ``crop_size`` into ``size`` px, a tenth of the objects for validation: what a pre-training trains on and a
+    mix (``train --mix``) takes its places from."""
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
     from pix2grasp.generators.scenes.render import generate_scenes
 
-    tag = f"{scenes}" + ("" if look == "plain" else f"_{look}")
-    run = out / f"pretrain_{tag}_{steps}" / cache_key(trained_as(replace(base, steps=steps)))
-    if not (run / "latest.pt").is_file():
-        if not (out / f"scenes_{tag}" / "objects.parquet").is_file():
-            generate_scenes(out / f"scenes_{tag}", scenes, seed=11, camera="cornell", workers=2, look=look,
-                            progress=False)
-        pairs = out / f"scenes_{tag}_pairs_{base.crop_size}_{base.size}"
-        if not (pairs / "pairs.parquet").is_file():
-            make_pairs(out / f"scenes_{tag}", pairs, size=base.size, crop="object", crop_size=base.crop_size,
-                       split="object", val_fraction=0.1, seed=0, progress=False)
-        train(pairs, run, replace(base, steps=steps), device="cpu", resume=True, score_fn=grasp_scores,
-              progress=False)
-    return run / "latest.pt"
+    tag = _scenes_tag(scenes, look)
+    if not (out / f"scenes_{tag}" / "objects.parquet").is_file():
+        generate_scenes(out / f"scenes_{tag}", scenes, seed=11, camera="cornell", workers=2, look=look, progress=False)
+    pairs = out / f"scenes_{tag}_pairs_{crop_size}_{size}"
+    if not (pairs / "pairs.parquet").is_file():
+        make_pairs(out / f"scenes_{tag}", pairs, size=size, crop="object", crop_size=crop_size, split="object",
+                   val_fraction=0.1, seed=0, progress=False)
+    return pairs
 
 
 def _train_seconds(run: Path) -> float:
@@ -834,8 +853,13 @@ def run_fold(data: Path, out: Path, name: str, recipe: dict, objects: list[dict]
     runs, seconds, inits = [], 0.0, set()
     for k, cfg in enumerate(members):
         # The whole config, defaults too: a run made under other defaults is not reused.
-        record = [p, trained_as(cfg), recipe.get("pretrain")]
+        # A mix is named by the recipe's record of it, not the path its pairs have under this OUT.
+        record = [p, trained_as(cfg), recipe.get("pretrain")] + ([recipe["mix"]] if "mix" in recipe else [])
         run = out / "runs" / cache_key(record) / f"fold{fold}"
+        if "mix" in recipe:
+            m = recipe["mix"]
+            cfg = replace(cfg, mix=str(synthetic_pairs(out, m["scenes"], m["look"], p["crop_size"], p["size"])),
+                          mix_per_batch=m["per_batch"])
         if "pretrain" in recipe:
             cfg = replace(cfg, init=str(pretrain(out, base=replace(cfg, crop_size=p["crop_size"], size=p["size"]),
                                                   **recipe["pretrain"])))

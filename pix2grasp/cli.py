@@ -295,6 +295,8 @@ def _config_option(name: str, *decls, **kw):
 @_config_option("member_objects", type=click.FloatRange(0.0, 1.0, min_open=True))
 @_config_option("val_seed")
 @_config_option("init", type=click.Path())
+@_config_option("mix", type=click.Path())
+@_config_option("mix_per_batch", type=click.IntRange(1, None))
 @click.option("--paper", is_flag=True, help="The paper's exact recipe: image head, no mask, plain L1 x 100, one "
                                             "target. An explicit recipe flag that contradicts it is an error.")
 @click.option("--device", default="auto", show_default=True, help="'auto' (CUDA when present), 'cpu', 'cuda', 'cuda:1'.")

@@ -349,6 +349,37 @@ def test_init_takes_the_weights_and_starts_a_new_schedule(tiny_pairs, tmp_path):
                                                                                  torch.device("cpu"))
 
 
+def test_mix_fills_its_places_of_every_batch_and_leaves_the_rest_as_they_were(tiny_pairs, tiny_scenes, tmp_path):
+    from pix2grasp.generators.pix2pix.pairs import make_pairs
+    from pix2grasp.generators.pix2pix.training import _training_batch, mixed_pairs
+
+    cfg = _cfg(batch_size=3, mix=str(tiny_pairs), mix_per_batch=1, head="region", mask_channel=True, best_of=2)
+    data = PairData(tiny_pairs, "train")
+    mix = mixed_pairs(cfg, data)
+    # Blank the mix's images and masks in memory, so its places can be told apart from the run's own pairs.
+    mix.A[:], mix.mask[:] = 0, 0
+    style = RectangleStyle.from_dict(cfg.style)
+    batch = _training_batch(data, mix, np.random.default_rng(5), style, cfg)
+    assert batch["a"].shape[0] == batch["targets"].shape[0] == batch["regions"].shape[0] == 3
+    assert (batch["a"][2] == 0).all() and all((batch["a"][k] != 0).any() for k in (0, 1))
+    assert (batch["regions"][2] > 0).any()  # the mix's rectangles are its targets
+    # Without a mix the batch is the one the step always drew: the same draws of the same stream.
+    alone = _training_batch(data, None, np.random.default_rng(5), style, replace(cfg, mix=""))
+    rng = np.random.default_rng(5)
+    old = data.batch(rng.integers(0, len(data), 3), rng, style, cfg.jitter, cfg.flip, True, 2, cfg.rotate,
+                     regions=True, zoom=cfg.zoom, colour=cfg.colour, tilt=cfg.tilt)
+    assert all(np.array_equal(alone[k], old[k]) for k in old)
+    # train() co-trains and records the mix; a mix cut otherwise, or one that leaves no place, is refused.
+    s = train(tiny_pairs, tmp_path / "m", replace(cfg, steps=2, save_every=2), device="cpu", progress=False)
+    assert s["step"] == 2 and load_checkpoint(tmp_path / "m" / "latest.pt")["config"]["mix"] == str(tiny_pairs)
+    other = tmp_path / "pairs32"
+    make_pairs(tiny_scenes, other, size=32, crop_size=300, split="object", val_fraction=0.25, progress=False)
+    with pytest.raises(InputError, match="cut them alike"):
+        mixed_pairs(replace(cfg, mix=str(other)), data)
+    with pytest.raises(InputError, match="at least one"):
+        mixed_pairs(replace(cfg, mix_per_batch=3), data)
+
+
 def test_depth_channel_reaches_the_generator(tiny_pairs, tiny_scenes, tmp_path):
     from pix2grasp.datasets.images import read_depth, read_rgb
     from pix2grasp.generators.pix2pix.inference import Pix2PixModel

@@ -61,7 +61,7 @@ PAPER_SCALE = {"steps": 100_000, "save_every": 1000, "ngf": 64, "ndf": 64, "batc
 #: (``benchmarks/real_photos.py``). The zoom and the span limit on the top differ from their defaults: those became
 #: defaults on 2026-12-25, after runs without them.
 PREDATES = {"member_objects": 1.0, "zoom": 0.0, "opening_p95": 0.0, "bn_batches": 0, "colour": 0.0, "depth_mask": False,
-            "translate_to": "top", "top_span": False, "tilt": 0.0}
+            "translate_to": "top", "top_span": False, "tilt": 0.0, "mix": "", "mix_per_batch": 1}
 
 
 def _opt(default, help: str, **kw):
@@ -155,6 +155,10 @@ class TrainConfig:
                              "and val pairs; test stays apart) before training. -1: the pairs' own split.")
     init: str = _opt("", "Start from this checkpoint's weights (G, and D where it fits) with a new optimiser and "
                          "schedule: fine-tuning, e.g. on real pairs after synthetic pre-training.")
+    mix: str = _opt("", "A second pairs folder (e.g. synthetic scenes of the same crop and size) whose training "
+                        "pairs take --mix-per-batch places of every batch: co-training, where --init pre-trains. "
+                        "'': the pairs alone.")
+    mix_per_batch: int = _opt(1, "Places of each batch that --mix's pairs take (the rest are PAIRS').")
     amp: bool = _opt(False, "Mixed precision on CUDA.")
     val_images: int = _opt(64, "Validation images scored at each save.")
     crop: str = _opt("object", "Crop policy (from the pairs).")

@@ -14,13 +14,16 @@ median h and w of the training rectangles) and the RNG states; written to a
 temporary file and renamed, so a half-written checkpoint never exists. With
 ``ema`` on, ``generator`` is the weights' moving average (what validation,
 ``best.pt`` and inference use) and ``generator_train`` the weights being trained.
-With ``bn_batches`` > 0 (the default) each checkpoint's ``generator`` carries BatchNorm
+With ``bn_batches`` > 0 (off by default) each checkpoint's ``generator`` carries BatchNorm
 statistics recomputed for its own weights (:func:`recompute_batchnorm`), which
 validation uses too; the run itself trains exactly as without them.
 With ``rank='learned'`` the run fits a :class:`~pix2grasp.datasets.ranking.GraspRanker`
 on the training pairs' masks and positives before the first step (its own
 seeded RNG, so the generator's training is the same with it or without), and
 every checkpoint carries it as ``ranker``; validation orders labels with it.
+With ``mix`` (a second pairs folder, e.g. synthetic scenes) ``mix_per_batch``
+places of every batch hold its pairs (:func:`mixed_pairs`): co-training. The
+medians, the ranker, validation and BatchNorm's statistics stay the run's own pairs'.
 
 Several GPUs (or CPU processes): launch with ``torchrun --nproc_per_node N``;
 each rank draws its own batches, gradients are averaged by
@@ -57,8 +60,8 @@ from .pairs import PairData
 from .tensors import to_tensor, to_uint8
 from .views import first_views, undo_view_tensor, view_tensor
 
-__all__ = ["train", "load_checkpoint", "save_checkpoint", "run_checkpoints", "recompute_batchnorm", "resolve_device",
-           "CHECKPOINT_FORMAT"]
+__all__ = ["train", "mixed_pairs", "load_checkpoint", "save_checkpoint", "run_checkpoints", "recompute_batchnorm",
+           "resolve_device", "CHECKPOINT_FORMAT"]
 
 CHECKPOINT_FORMAT = "pix2grasp-pix2pix"
 CHECKPOINT_VERSION = 1
@@ -639,6 +642,7 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
     h_train, w_train = _sides(data.corners)
     cfg = config.with_pairs(data.meta, np.median(h_train), np.median(w_train), np.percentile(w_train, 95))
     style = RectangleStyle.from_dict(cfg.style)
+    mix = mixed_pairs(cfg, data)
     models = _Models.build(cfg, dev)
     ranker = fit_training_ranker(data, cfg) if cfg.rank == "learned" else None
     checkpoints = _Checkpointer(run, cfg, ranker)
@@ -654,8 +658,7 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
     t0, start_step, losses = time.perf_counter(), step, {}
     while step < target:
         rng = np.random.default_rng([cfg.seed, step, rank])
-        index = rng.integers(0, len(data), cfg.batch_size)
-        batch = _augmented_batch(data, index, rng, style, cfg)
+        batch = _training_batch(data, mix, rng, style, cfg)
         losses = _train_step(models, batch, cfg, dev, style)
         step += 1
         bar.set_postfix(d=losses["loss_d"], g=losses["loss_g_gan"], l1=losses["loss_l1"])
@@ -673,6 +676,57 @@ def _train_run(pairs, run: Path, config: TrainConfig, *, device, resume, score_f
     seconds = time.perf_counter() - t0
     return {"step": step, "seconds": seconds, "seconds_per_step": seconds / max(step - start_step, 1), **losses,
             "best": checkpoints.best, "run": str(run)}
+
+
+def mixed_pairs(cfg: TrainConfig, data: PairData) -> PairData | None:
+    """The training pairs of ``cfg.mix`` that co-train beside ``data`` (None without ``mix``).
+
+    Parameters
+    ----------
+    cfg : TrainConfig
+        ``mix`` (a pairs folder, '' for none) and ``mix_per_batch``.
+    data : PairData
+        The run's own training pairs: the mix must be cut at their crop and size.
+
+    Returns
+    -------
+    PairData or None
+
+    Raises
+    ------
+    InputError
+        The mix has no training pairs, or another crop or size; or ``mix_per_batch`` leaves
+        no place in a batch for the run's own pairs.
+
+    Examples
+    --------
+    >>> mixed_pairs(TrainConfig(), None) is None  # no mix: the run's pairs alone
+    True
+    """
+    if not cfg.mix:
+        return None
+    if not 1 <= cfg.mix_per_batch < cfg.batch_size:
+        raise InputError(cfg.mix, f"mix_per_batch {cfg.mix_per_batch} must leave the pairs at least one of the "
+                                  f"batch's {cfg.batch_size} places")
+    mix = PairData(cfg.mix, "train")
+    if len(mix) == 0:
+        raise InputError(cfg.mix, "no training pairs to mix in")
+    theirs, ours = ((m.get("size"), m.get("crop_size")) for m in (mix.meta, data.meta))
+    if theirs != ours:
+        raise InputError(cfg.mix, f"pairs of size {theirs[0]} px from {theirs[1]} px crops, where the training "
+                                  f"pairs have {ours[0]} px from {ours[1]} px: cut them alike")
+    return mix
+
+
+def _training_batch(data: PairData, mix: PairData | None, rng: np.random.Generator, style: RectangleStyle,
+                    cfg: TrainConfig) -> dict:
+    """One step's batch: ``cfg.batch_size`` pairs drawn from ``data``, or, with ``mix``, ``cfg.mix_per_batch`` of
+    them from ``mix`` after the rest from ``data`` (the rectangles drawn in ``data``'s style either way)."""
+    if mix is None:
+        return _augmented_batch(data, rng.integers(0, len(data), cfg.batch_size), rng, style, cfg)
+    own = _augmented_batch(data, rng.integers(0, len(data), cfg.batch_size - cfg.mix_per_batch), rng, style, cfg)
+    mixed = _augmented_batch(mix, rng.integers(0, len(mix), cfg.mix_per_batch), rng, style, cfg)
+    return {key: np.concatenate([own[key], mixed[key]]) for key in own}
 
 
 def _augmented_batch(data: PairData, index, rng: np.random.Generator, style: RectangleStyle, cfg: TrainConfig,
