@@ -223,6 +223,7 @@ README_PRETRAINED = {name: {**recipe, "pretrain": {**_PRETRAIN, "look": "photo",
 #: The README's recipe co-trained on the same 400 photo-look scenes (``train --mix``): one place of each batch of 4 a
 #: synthetic pair, the other three real, for the whole schedule, where pre-training let the real pairs have the last
 #: word only after the scenes had theirs; seeds 0 to 5, under a rule written before these rows trained (2026-12-25).
+#: It lost and was out of reach after seed 0: 97 against 112 of 120 alone over seeds 0 and 1.
 README_MIXED = {name: {**recipe, "mix": {"scenes": _PRETRAIN["scenes"], "look": "photo", "per_batch": 1}}
                 for name, recipe in _bundled_variant(_README_NAME, "photo-mixed 1 of 4 ", seeds=range(6),
                                                      **_README_TRAIN).items()}

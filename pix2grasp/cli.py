@@ -373,6 +373,7 @@ def info(checkpoint, as_json):
                    + ("; object masks completed by depth where found" if c.depth_mask else "")
                    + f"; translated labels to the {c.translate_to}"
                    + (f"; started from {c.init}" if c.init else "")
+                   + (f"; co-trained with {c.mix_per_batch} of each batch from {c.mix}" if c.mix else "")
                    + (f"; learned from a draw of {c.member_objects:.0%} of the training objects (seed {c.seed})"
                       if c.member_objects < 1 else ""))
         m = s["metrics"]

@@ -372,6 +372,12 @@ def test_mix_fills_its_places_of_every_batch_and_leaves_the_rest_as_they_were(ti
     # train() co-trains and records the mix; a mix cut otherwise, or one that leaves no place, is refused.
     s = train(tiny_pairs, tmp_path / "m", replace(cfg, steps=2, save_every=2), device="cpu", progress=False)
     assert s["step"] == 2 and load_checkpoint(tmp_path / "m" / "latest.pt")["config"]["mix"] == str(tiny_pairs)
+    from click.testing import CliRunner
+
+    from pix2grasp.cli import main
+
+    info = CliRunner().invoke(main, ["info", str(tmp_path / "m" / "latest.pt")])
+    assert info.exit_code == 0 and f"co-trained with 1 of each batch from {tiny_pairs}" in info.output
     other = tmp_path / "pairs32"
     make_pairs(tiny_scenes, other, size=32, crop_size=300, split="object", val_fraction=0.25, progress=False)
     with pytest.raises(InputError, match="cut them alike"):
