@@ -350,6 +350,9 @@ def test_init_takes_the_weights_and_starts_a_new_schedule(tiny_pairs, tmp_path):
 
 
 def test_mix_fills_its_places_of_every_batch_and_leaves_the_rest_as_they_were(tiny_pairs, tiny_scenes, tmp_path):
+    from click.testing import CliRunner
+
+    from pix2grasp.cli import main
     from pix2grasp.generators.pix2pix.pairs import make_pairs
     from pix2grasp.generators.pix2pix.training import _training_batch, mixed_pairs
 
@@ -372,10 +375,6 @@ def test_mix_fills_its_places_of_every_batch_and_leaves_the_rest_as_they_were(ti
     # train() co-trains and records the mix; a mix cut otherwise, or one that leaves no place, is refused.
     s = train(tiny_pairs, tmp_path / "m", replace(cfg, steps=2, save_every=2), device="cpu", progress=False)
     assert s["step"] == 2 and load_checkpoint(tmp_path / "m" / "latest.pt")["config"]["mix"] == str(tiny_pairs)
-    from click.testing import CliRunner
-
-    from pix2grasp.cli import main
-
     info = CliRunner().invoke(main, ["info", str(tmp_path / "m" / "latest.pt")])
     assert info.exit_code == 0 and f"co-trained with 1 of each batch from {tiny_pairs}" in info.output
     other = tmp_path / "pairs32"
