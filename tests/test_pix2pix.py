@@ -326,6 +326,32 @@ def test_batchnorm_statistics_are_recomputed_for_the_saved_weights(tiny_pairs, t
     assert all(torch.equal(v, b["generator"][k]) for k, v in saved.state_dict().items())
 
 
+def test_a_step_leaves_in_d_the_gradient_of_its_own_loss_alone(tiny_pairs):
+    import copy
+
+    from pix2grasp.generators.pix2pix.tensors import to_tensor
+    from pix2grasp.generators.pix2pix.training import _Models, _train_step
+
+    cfg = _cfg(head="region", mask_channel=True, best_of=2)
+    data = PairData(tiny_pairs, "train")
+    cfg = cfg.with_pairs(data.meta, 10.0, 10.0)
+    style, dev = RectangleStyle.from_dict(cfg.style), torch.device("cpu")
+    m = _Models.build(cfg, dev)
+    batch = data.batch([0, 1], np.random.default_rng(0), style, cfg.jitter, cfg.flip, True, 2, regions=True)
+    G, D, rng = copy.deepcopy(m.G), copy.deepcopy(m.D), torch.get_rng_state()
+    _train_step(m, batch, cfg, dev, style)
+    # D's loss on the step's own fake (the same dropout draw), by hand: what D's weights hold a gradient of.
+    torch.set_rng_state(rng)
+    a, b = to_tensor(batch["a"]), to_tensor(batch["targets"][:, 0])
+    G.train(), D.train()
+    fake = G(a, with_layers=True)[0].detach()
+    bce = torch.nn.BCEWithLogitsLoss()
+    p_fake, p_real = D(torch.cat([a, fake], 1)), D(torch.cat([a, b], 1))
+    (0.5 * (bce(p_fake, torch.zeros_like(p_fake)) + bce(p_real, torch.ones_like(p_real)))).backward()
+    for (name, p), q in zip(m.D.named_parameters(), D.parameters()):
+        assert p.requires_grad and torch.allclose(p.grad, q.grad, atol=1e-6), name
+
+
 def test_init_takes_the_weights_and_starts_a_new_schedule(tiny_pairs, tmp_path):
     from pix2grasp.generators.pix2pix.training import _Models
 

@@ -427,7 +427,8 @@ def _train_step(m: _Models, batch: dict, cfg: TrainConfig, dev: torch.device, st
     The paper's eq. 6 (D's loss, halved) and eq. 8 (G's: GAN term + lambda x L1). The L1 is taken
     against the nearest of the targets (best-of; one target unless asked), so that the generator
     commits to one grasp instead of averaging all of them into a smear; the region head's L1 is on
-    its region and edge colours (:func:`_region_l1`).
+    its region and edge colours (:func:`_region_l1`). D is frozen for G's update, as the reference
+    pix2pix code freezes it (``set_requires_grad(netD, False)``).
     """
     gan = _gan_loss(cfg.gan_mode)
     use_amp = cfg.amp and dev.type == "cuda"
@@ -449,18 +450,25 @@ def _train_step(m: _Models, batch: dict, cfg: TrainConfig, dev: torch.device, st
     m.scaler.scale(loss_d).backward()
     m.scaler.step(m.opt_d)
     m.opt_g.zero_grad(set_to_none=True)
-    with torch.autocast(dev.type, enabled=use_amp):
-        pred = m.D(torch.cat([a, fake], 1))
-        loss_gan = gan(pred, torch.ones_like(pred))
-        if region_head:
-            regions = torch.from_numpy(batch["regions"]).to(dev).movedim(-1, -3)
-            per = _region_l1(layers.float(), regions, targets.float(), a, cfg.edge_weight, style, cfg.moment_weight)
-        else:
-            w = 1.0 + cfg.edge_weight * _edge_weights(targets, a.unsqueeze(1)) if cfg.edge_weight else 1.0
-            per = ((fake.float().unsqueeze(1) - targets.float()).abs() * w).mean(dim=(2, 3, 4))
-        loss_l1 = per.min(dim=1).values.mean()
-        loss_g = loss_gan + cfg.lambda_l1 * loss_l1
-    m.scaler.scale(loss_g).backward()
+    # G's loss reaches G through D, but D's own weights need no gradient from it: the next D step would discard
+    # it. Frozen (as the reference pix2pix does), D's backward skips its weight gradients; G's are computed as before.
+    critic = m.plain()[1].requires_grad_(False)
+    try:
+        with torch.autocast(dev.type, enabled=use_amp):
+            pred = critic(torch.cat([a, fake], 1))
+            loss_gan = gan(pred, torch.ones_like(pred))
+            if region_head:
+                regions = torch.from_numpy(batch["regions"]).to(dev).movedim(-1, -3)
+                per = _region_l1(layers.float(), regions, targets.float(), a, cfg.edge_weight, style,
+                                 cfg.moment_weight)
+            else:
+                w = 1.0 + cfg.edge_weight * _edge_weights(targets, a.unsqueeze(1)) if cfg.edge_weight else 1.0
+                per = ((fake.float().unsqueeze(1) - targets.float()).abs() * w).mean(dim=(2, 3, 4))
+            loss_l1 = per.min(dim=1).values.mean()
+            loss_g = loss_gan + cfg.lambda_l1 * loss_l1
+        m.scaler.scale(loss_g).backward()
+    finally:
+        critic.requires_grad_(True)
     m.scaler.step(m.opt_g)
     m.scaler.update()
     m.sched_g.step()
