@@ -380,7 +380,7 @@ def test_mix_fills_its_places_of_every_batch_and_leaves_the_rest_as_they_were(ti
 
     from pix2grasp.cli import main
     from pix2grasp.generators.pix2pix.pairs import make_pairs
-    from pix2grasp.generators.pix2pix.training import _training_batch, mixed_pairs
+    from pix2grasp.generators.pix2pix.training import _augmented_batch, _training_batch, mixed_pairs
 
     cfg = _cfg(batch_size=3, mix=str(tiny_pairs), mix_per_batch=1, head="region", mask_channel=True, best_of=2)
     data = PairData(tiny_pairs, "train")
@@ -395,8 +395,7 @@ def test_mix_fills_its_places_of_every_batch_and_leaves_the_rest_as_they_were(ti
     # Without a mix the batch is the one the step always drew: the same draws of the same stream.
     alone = _training_batch(data, None, np.random.default_rng(5), style, replace(cfg, mix=""))
     rng = np.random.default_rng(5)
-    old = data.batch(rng.integers(0, len(data), 3), rng, style, cfg.jitter, cfg.flip, True, 2, cfg.rotate,
-                     regions=True, zoom=cfg.zoom, colour=cfg.colour, tilt=cfg.tilt)
+    old = _augmented_batch(data, rng.integers(0, len(data), 3), rng, style, cfg)
     assert all(np.array_equal(alone[k], old[k]) for k in old)
     # train() co-trains and records the mix; a mix cut otherwise, or one that leaves no place, is refused.
     s = train(tiny_pairs, tmp_path / "m", replace(cfg, steps=2, save_every=2), device="cpu", progress=False)
